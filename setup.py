@@ -24,8 +24,7 @@ EXECUTABLES = {
     "plant": "adaptive_smc.nodes.plant:main",
     "controller": "adaptive_smc.nodes.controller:main",
     "recorder": "adaptive_smc.nodes.recorder:main",
-    # MAVLink bridge (issue 4) -- add when the module lands:
-    # "mavlink_bridge": "adaptive_smc.nodes.mavlink_bridge:main",
+    "mavlink_bridge": "adaptive_smc.nodes.mavlink_bridge:main",
 }
 
 

@@ -26,7 +26,8 @@ PACKAGE = "adaptive_smc"
 
 # Executables `colcon build` must install to install/adaptive_smc/lib/adaptive_smc/.
 # Extend this together with setup.py's EXECUTABLES table (a test below checks they agree).
-EXPECTED_EXECUTABLES: tuple[str, ...] = ("adaptive-smc", "plant", "controller", "recorder")
+EXPECTED_EXECUTABLES: tuple[str, ...] = ("adaptive-smc", "plant", "controller", "recorder",
+                                          "mavlink_bridge")
 
 # ROS packages the nodes import (all from common_interfaces / rcl_interfaces + rclpy).
 ROS_EXEC_DEPENDS = (
@@ -36,6 +37,7 @@ ROS_EXEC_DEPENDS = (
     "std_srvs",
     "geometry_msgs",
     "nav_msgs",
+    "sensor_msgs",
     "diagnostic_msgs",
     "rosgraph_msgs",
 )
@@ -45,6 +47,7 @@ PYTHON_EXEC_DEPENDS = (
     "python3-yaml",
     "python3-matplotlib",
     "python3-pymavlink-pip",
+    "python3-serial",
     "python3-rosbags-pip",
 )
 

@@ -19,6 +19,7 @@ from nav_msgs.msg import Odometry
 from ..core.controllers.interface import VehicleState
 from ..core.plant.sensors import Odometry as OdometrySample
 from ..core.rotations import quat_to_matrix
+from ..mavlink.mocap import MocapSample
 
 WORLD_FRAME = "world"
 BODY_FRAME = "base_link"
@@ -114,6 +115,15 @@ def accel_msg(ns: int, six) -> AccelStamped:
 def twist_msg(ns: int, six) -> TwistStamped:
     """The sliding surface S (m/s, rad/s) as TwistStamped, world."""
     return _six_vector_msg(TwistStamped, "twist", ns, six)
+
+
+def mocap_sample(msg: Odometry) -> MocapSample:
+    """The MAVLink layer's mocap sample (ENU/FLU, covariances row-major) of an ``odom`` message."""
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    return MocapSample(stamp_ns(msg.header.stamp), (p.x, p.y, p.z), (o.w, o.x, o.y, o.z),
+                       (v.x, v.y, v.z), (w.x, w.y, w.z), tuple(msg.pose.covariance),
+                       tuple(msg.twist.covariance))
 
 
 def odometry_is_finite(msg: Odometry) -> bool:

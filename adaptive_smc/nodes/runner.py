@@ -16,6 +16,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy.executors import Executor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -25,8 +26,12 @@ from ..params.schema import ParameterError
 EXIT_BAD_PARAMETER = 2
 
 
-def run(make_node: Callable[[], Node], name: str, argv: Sequence[str] | None = None) -> int:
-    """``rclpy.init``, build the node ``name``, spin until SIGINT/SIGTERM, shut down cleanly."""
+def run(make_node: Callable[[], Node], name: str, argv: Sequence[str] | None = None,
+        make_executor: Callable[[], Executor] = EventsExecutor) -> int:
+    """``rclpy.init``, build the node ``name``, spin until SIGINT/SIGTERM, shut down cleanly.
+
+    ``make_executor``: a node whose services block (waiting for another link's answer) needs
+    a multi-threaded executor, which the ``EventsExecutor`` is not."""
     stop = []
     previous = {sig: signal.signal(sig, lambda *_: stop.append(True))
                 for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -39,7 +44,7 @@ def run(make_node: Callable[[], Node], name: str, argv: Sequence[str] | None = N
         except ParameterError as exc:
             print(f"[ERROR] [{name}] parameter refused: {exc}", file=sys.stderr)
             return EXIT_BAD_PARAMETER
-        executor = EventsExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.05)

@@ -1,0 +1,580 @@
+"""The MAVLink bridge without ROS: controller commands → SET_ATTITUDE_TARGET, mocap → ODOMETRY,
+autopilot telemetry → callbacks, arming / offboard as blocking calls, failsafes.
+
+Threads: a *receiving* thread owns the link (receive, heartbeat supervision, reopen with
+back-off) and a *streaming* thread sends our HEARTBEAT at 1 Hz and keeps the setpoint stream at
+``setpoint_rate_hz``. Commands are sent at once from the caller's thread (lowest latency); the
+stream re-sends the newest while it is fresh, so the autopilot sees at least the configured
+rate even when the controller is slower.
+
+Setpoint stream states (``stream`` in :class:`BridgeStatus`):
+
+* ``idle`` — no controller command yet (or since the last disarm): a level attitude at the
+  vehicle's heading with ``idle_throttle``. PX4 needs a running stream before it accepts
+  OFFBOARD; the idle stream is that proof of life and keeps a vehicle on the ground.
+* ``controller`` — the controller's commands, each younger than ``command_timeout_s``.
+* ``stale`` — commands stopped: with ``stale_action = stop`` the stream stops (the
+  autopilot's own offboard-loss failsafe then acts: PX4 ``COM_OF_LOSS_T``, ArduPilot
+  ``GUID_TIMEOUT``); with ``hold`` a level attitude at the last heading and the hover throttle
+  is streamed.
+
+Link supervision: the vehicle's HEARTBEAT older than ``heartbeat_timeout_s`` → link ``lost``
+(reported as ERROR) and the link is reopened with exponential back-off
+(``reconnect_min_s`` … ``reconnect_max_s``) until a HEARTBEAT arrives again; then the message
+intervals (and the EKF origin) are requested again. Nothing here raises into the caller's
+threads; failures are counted and reported in :class:`BridgeStatus`.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.controllers.attitude_rate import AttitudeRateController, AttitudeRateParams
+from ..core.rotations import quat_to_euler_zyx
+from ..core.vehicle import VehicleParams
+from .autopilot import ARDUPILOT, PX4, AutopilotProfile, profile_named
+from .bridge_config import BridgeConfig
+from .commands import (
+    MAV_CMD_COMPONENT_ARM_DISARM,
+    MAV_CMD_DO_SET_MODE,
+    MAV_CMD_SET_MESSAGE_INTERVAL,
+    CommandResult,
+    Transactions,
+)
+from .frames import attitude_enu_flu_to_ned_frd
+from .link import LinkCounters, MavlinkLink
+from .mocap import MocapSample, odometry_fields, sample_is_finite, vision_position_fields
+from .setpoint import (
+    ATTITUDE_IGNORE,
+    RATES_IGNORE,
+    AttitudeTarget,
+    CommandError,
+    CommandPairer,
+    PairedCommand,
+    attitude_target,
+    body_rate_target,
+)
+from .telemetry import RateMeter, VehicleOdometry, VehicleTelemetry
+from .thrust_model import ThrottleCounter
+
+MAV_TYPE_ONBOARD_CONTROLLER = 18
+MAV_TYPE_GCS = 6
+MAV_AUTOPILOT_INVALID = 8
+MAV_STATE_ACTIVE = 4
+GUID_OPTIONS_THRUST_BIT = 8
+"""ArduPilot GUID_OPTIONS bit 3: "SetAttitudeTarget interprets Thrust As Thrust"."""
+TELEMETRY_IDS = {"ATTITUDE": 30, "LOCAL_POSITION_NED": 32, "SYS_STATUS": 1, "ODOMETRY": 331}
+HEARTBEAT_PERIOD_S = 1.0
+
+
+@dataclass
+class BridgeCounters:
+    """Counts of the bridge's own work (the link's are in :class:`LinkCounters`)."""
+
+    commands: int = 0
+    commands_rejected: int = 0
+    setpoints_sent: int = 0
+    stale_events: int = 0
+    mocap_sent: int = 0
+    mocap_decimated: int = 0
+    mocap_rejected: int = 0
+    heartbeats_lost: int = 0
+
+
+@dataclass
+class BridgeStatus:
+    """A snapshot for ``/diagnostics`` and ``vehicle/state``."""
+
+    link: str
+    heartbeat_age_s: float | None
+    target: tuple[int, int] | None
+    autopilot: str
+    mode: str
+    armed: bool
+    in_offboard: bool
+    stream: str
+    battery_voltage_v: float | None
+    battery_remaining_pct: float | None
+    counters: BridgeCounters
+    link_counters: LinkCounters
+    throttle_clipped_high: int
+    throttle_clipped_low: int
+    unpaired: int
+    late: int
+    message_rates_hz: dict[str, float]
+    refused_intervals: dict[str, str]
+    problems: list[str]
+    last_statustext: str
+
+
+class MavlinkBridge:
+    """See the module docstring.
+
+    Args:
+        config: the configuration.
+        on_odometry: called (receiving thread) with each :class:`VehicleOdometry`.
+        on_statustext: called with (severity, text) of each STATUSTEXT.
+        link: an already constructed link (tests); default: from ``config``.
+    """
+
+    def __init__(self, config: BridgeConfig,
+                 on_odometry: Callable[[VehicleOdometry], None] | None = None,
+                 on_statustext: Callable[[int, str], None] | None = None,
+                 link: MavlinkLink | None = None) -> None:
+        self.config = config
+        self._thrust_model = config.thrust_model()
+        self._forced: AutopilotProfile | None = (
+            None if config.autopilot == "auto" else profile_named(config.autopilot))
+        self.link = link or MavlinkLink(config.connection.url, config.connection.source_system,
+                                        config.connection.source_component, config.connection.baud,
+                                        config.signing_config())
+        if config.connection.target_system:
+            self.link.accept_system = config.connection.target_system
+        self.telemetry = VehicleTelemetry(profile=self._forced)
+        self.counters = BridgeCounters()
+        self.throttle = ThrottleCounter(self._thrust_model)
+        self.pairer = CommandPairer()
+        self.rates = RateMeter()
+        gain = tuple(config.setpoint.body_rate_gain)
+        self._rate_loop = AttitudeRateController([AttitudeRateParams(attitude_gain=gain)],
+                                                 [VehicleParams()])
+        self._tx = Transactions(self.link.send, lambda: self.link.mav)
+        self._on_odometry = on_odometry
+        self._on_statustext = on_statustext
+        self._lock = threading.RLock()
+        self._running = False
+        self._threads: list[threading.Thread] = []
+        self._t0 = time.monotonic()
+        self._target: tuple[int, int] | None = None
+        self._last_heartbeat: float | None = None
+        self._link_state = "connecting"
+        self._target_event = threading.Event()
+        self._last_target: AttitudeTarget | None = None
+        self._last_command_s: float | None = None
+        self._last_sent_s = -math.inf
+        self._last_mocap_s = -math.inf
+        self._stream_since: float | None = None
+        self._commanded = False
+        self._stale = False
+        self._last_yaw_ned = 0.0
+        self._refused: dict[str, str] = {}
+        self._problems: dict[str, str] = {}
+        self._configure_pending = False
+
+    # --- life cycle --------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Open the link and start the threads (an unopenable link is retried, not raised)."""
+        self._running = True
+        self._threads = [threading.Thread(target=self._receive_loop, name="mavlink-rx",
+                                          daemon=True),
+                         threading.Thread(target=self._stream_loop, name="mavlink-stream",
+                                          daemon=True)]
+        if self.config.auto_engage:
+            self._threads.append(threading.Thread(target=self._auto_engage, name="mavlink-engage",
+                                                  daemon=True))
+        for thread in self._threads:
+            thread.start()
+
+    def stop(self) -> None:
+        """Stop the threads and close the link."""
+        self._running = False
+        self._target_event.set()
+        for thread in self._threads:
+            thread.join(timeout=3.0)
+        self.link.close()
+
+    def wait_for_vehicle(self, timeout_s: float) -> bool:
+        """Block until the vehicle's first HEARTBEAT (True) or the timeout (False)."""
+        return self._target_event.wait(timeout_s) and self._target is not None
+
+    # --- inputs from the controller and the mocap --------------------------------------------
+
+    def submit_attitude(self, stamp_ns: int, q_enu_flu_wxyz) -> None:
+        """A ``cmd/attitude`` message (attitude reference ENU←FLU)."""
+        self._submit(self.pairer.add_attitude(stamp_ns, tuple(q_enu_flu_wxyz)))
+
+    def submit_thrust(self, stamp_ns: int, thrust_n: float) -> None:
+        """A ``cmd/wrench`` message's collective thrust ``force.z`` [N]."""
+        self._submit(self.pairer.add_thrust(stamp_ns, thrust_n))
+
+    def _submit(self, pair: PairedCommand | None) -> None:
+        if pair is None:
+            return
+        with self._lock:
+            self.counters.commands += 1
+            try:
+                target = self._target_for(pair)
+            except CommandError as exc:
+                self.counters.commands_rejected += 1
+                self._problems["command"] = str(exc)
+                return
+            self._problems.pop("command", None)
+            self._last_target = target
+            self._last_command_s = time.monotonic()
+            self._commanded = True
+            if self._stale:
+                self._stale = False
+            self._send_setpoint(target)
+
+    def _target_for(self, pair: PairedCommand) -> AttitudeTarget:
+        voltage = (self.telemetry.battery_voltage_v
+                   if self._thrust_model.battery_compensation else None)
+        if self.config.setpoint.mode == "attitude":
+            return attitude_target(pair.q_enu_flu_wxyz, pair.thrust_n, self.throttle, voltage)
+        current = self.telemetry.attitude_enu_flu_wxyz
+        if current is None:
+            raise CommandError("body-rate mode needs the vehicle's ATTITUDE; none received yet")
+        rates = self._rate_loop.attitude_to_rate(np.array([current]),
+                                                 np.array([pair.q_enu_flu_wxyz]))[0]
+        return body_rate_target(rates, pair.thrust_n, self.throttle, voltage)
+
+    def submit_mocap(self, sample: MocapSample) -> None:
+        """An ``odom`` sample to forward, decimated to ``mocap_rate_hz``."""
+        if not self.config.mocap.enabled:
+            return
+        if not sample_is_finite(sample):
+            self.counters.mocap_rejected += 1
+            return
+        now = time.monotonic()
+        if now - self._last_mocap_s < 0.95 / self.config.mocap.rate_hz:
+            self.counters.mocap_decimated += 1
+            return
+        if self._target is None:
+            return
+        try:
+            mav = self.link.mav
+        except ConnectionError:
+            return
+        if self.config.mocap.message == "odometry":
+            msg = mav.odometry_encode(**odometry_fields(sample, self.config.mocap.frame))
+        else:
+            msg = mav.vision_position_estimate_encode(**vision_position_fields(sample))
+        if self.link.send(msg):
+            self._last_mocap_s = now
+            self.counters.mocap_sent += 1
+
+    # --- setpoint stream ---------------------------------------------------------------------
+
+    def _send_setpoint(self, target: AttitudeTarget) -> None:
+        if self._target is None or not self.link.is_open:
+            return
+        w, x, y, z = target.q_wxyz
+        if not target.type_mask & ATTITUDE_IGNORE:  # ZYX yaw of the NED←FRD attitude
+            self._last_yaw_ned = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        try:
+            msg = self.link.mav.set_attitude_target_encode(
+                int((time.monotonic() - self._t0) * 1000) & 0xFFFFFFFF, self._target[0],
+                self._target[1], target.type_mask, [w, x, y, z], *target.body_rates_frd_radps,
+                target.throttle)
+        except ConnectionError:
+            return
+        if self.link.send(msg):
+            self.counters.setpoints_sent += 1
+            self._last_sent_s = time.monotonic()
+
+    def _level_target(self, throttle: float) -> AttitudeTarget:
+        """A level attitude at the vehicle's (or the last commanded) heading."""
+        current = self.telemetry.attitude_enu_flu_wxyz
+        yaw_ned = (float(quat_to_euler_zyx(attitude_enu_flu_to_ned_frd(current))[2])
+                   if current is not None else self._last_yaw_ned)
+        half = 0.5 * yaw_ned
+        return AttitudeTarget(RATES_IGNORE, (math.cos(half), 0.0, 0.0, math.sin(half)),
+                              (0.0, 0.0, 0.0), throttle, False)
+
+    def stream_state(self, now_s: float) -> str:
+        """``idle``, ``controller`` or ``stale`` (module docstring)."""
+        if not self._commanded:
+            return "idle"
+        if self._last_command_s is not None and \
+                now_s - self._last_command_s <= self.config.setpoint.command_timeout_s:
+            return "controller"
+        return "stale"
+
+    def _stream_tick(self, now: float) -> None:
+        with self._lock:
+            state = self.stream_state(now)
+            if state == "stale" and not self._stale:
+                self._stale = True
+                self.counters.stale_events += 1
+            if now - self._last_sent_s < 1.0 / self.config.setpoint.rate_hz:
+                return
+            if state == "controller":
+                target = self._last_target
+            elif state == "idle":
+                target = self._level_target(self.config.setpoint.idle_throttle)
+            elif self.config.setpoint.stale_action == "hold":
+                target = self._level_target(self._thrust_model.hover_throttle)
+            else:
+                self._stream_since = None
+                return
+            if self._stream_since is None:
+                self._stream_since = now
+            self._send_setpoint(target)
+
+    def _stream_loop(self) -> None:
+        period = 1.0 / self.config.setpoint.rate_hz
+        next_beat = time.monotonic()
+        while self._running:
+            now = time.monotonic()
+            if now >= next_beat and self.link.is_open:
+                self.link.send(self.link.mav.heartbeat_encode(
+                    MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE))
+                next_beat = now + HEARTBEAT_PERIOD_S
+            if self._target is not None:
+                self._stream_tick(now)
+            time.sleep(min(period / 2.0, 0.005))
+
+    # --- receiving, supervision --------------------------------------------------------------
+
+    def _receive_loop(self) -> None:
+        backoff = self.config.connection.reconnect_min_s
+        next_open = 0.0
+        while self._running:
+            now = time.monotonic()
+            if self._needs_reopen(now, next_open):
+                if now < next_open:
+                    time.sleep(min(0.05, next_open - now))
+                    continue
+                self._reopen()
+                next_open = now + backoff
+                backoff = min(2.0 * backoff, self.config.connection.reconnect_max_s)
+                continue
+            try:
+                messages = self.link.receive(0.05)
+            except ConnectionError as exc:
+                self._problems["link"] = str(exc)
+                self.link.close()
+                continue
+            for msg in messages:
+                self._handle(msg, time.monotonic())
+            if self._link_state == "up":
+                backoff = self.config.connection.reconnect_min_s
+            if self._configure_pending:
+                self._configure_pending = False
+                threading.Thread(target=self.configure_vehicle, name="mavlink-configure",
+                                 daemon=True).start()
+
+    def _needs_reopen(self, now: float, next_open: float) -> bool:
+        """Closed link; heartbeat just lost; or still lost when the back-off has run out."""
+        if self._link_state == "up" and self._last_heartbeat is not None and \
+                now - self._last_heartbeat > self.config.connection.heartbeat_timeout_s:
+            self._link_state = "lost"
+            self.counters.heartbeats_lost += 1
+            return True
+        if not self.link.is_open:
+            return True
+        return self._link_state == "lost" and now >= next_open
+
+    def _reopen(self) -> None:
+        try:
+            if self.link.is_open:
+                self.link.reopen()
+            else:
+                self.link.open()
+            self._problems.pop("open", None)
+            self._problems.pop("link", None)
+        except OSError as exc:
+            self._problems["open"] = f"cannot open {self.config.connection.url}: {exc}"
+            self.link.close()
+
+    def _handle(self, msg, now: float) -> None:
+        kind = msg.get_type()
+        self.rates.tick(kind, now)
+        if kind == "HEARTBEAT":
+            self._on_heartbeat(msg, now)
+        elif self._target is None or msg.get_srcSystem() != self._target[0]:
+            return
+        elif kind in ("COMMAND_ACK", "PARAM_VALUE"):
+            self._tx.deliver(msg)
+        elif kind == "ATTITUDE":
+            self.telemetry.on_attitude(msg)
+        elif kind == "LOCAL_POSITION_NED":
+            self._emit(self.telemetry.on_local_position(msg))
+        elif kind == "ODOMETRY":
+            self._emit(self.telemetry.on_odometry(msg))
+        elif kind == "SYS_STATUS":
+            self.telemetry.on_sys_status(msg)
+        elif kind == "STATUSTEXT":
+            text = self.telemetry.on_statustext(msg)
+            if self._on_statustext is not None:
+                self._on_statustext(int(msg.severity), text)
+
+    def _on_heartbeat(self, msg, now: float) -> None:
+        if msg.type in (MAV_TYPE_GCS, MAV_TYPE_ONBOARD_CONTROLLER) or \
+                msg.autopilot == MAV_AUTOPILOT_INVALID:
+            return
+        source = (msg.get_srcSystem(), msg.get_srcComponent())
+        if self._target is None:
+            wanted = self.config.connection.target_system
+            if wanted and source[0] != wanted:
+                return
+            # pymavlink's wait_heartbeat() would leave target_component 0; take the source's.
+            self._target = source
+            self.link.accept_system = source[0]
+            self._target_event.set()
+        elif source != self._target:
+            return
+        was = self._link_state
+        self._last_heartbeat = now
+        self._link_state = "up"
+        self.telemetry.on_heartbeat(msg, self._forced)
+        if self._forced is not None and msg.autopilot != self._forced.mav_autopilot:
+            self._problems["autopilot"] = (f"autopilot forced to {self._forced.name} but the "
+                                           f"vehicle reports MAV_AUTOPILOT {msg.autopilot}")
+        if not self.telemetry.armed:
+            with self._lock:
+                self._commanded = False  # a disarmed vehicle starts again from the idle stream
+        if was != "up":
+            self._configure_pending = True
+
+    def _emit(self, odometry: VehicleOdometry | None) -> None:
+        if odometry is not None and self._on_odometry is not None:
+            self._on_odometry(odometry)
+
+    # --- vehicle configuration, modes, arming ------------------------------------------------
+
+    def configure_vehicle(self) -> None:
+        """Request the telemetry rates and set the EKF origin (after every link (re)gain)."""
+        target = self._target
+        if target is None:
+            return
+        for name, rate_hz in self.config.telemetry_rates_hz().items():
+            if rate_hz <= 0.0:
+                continue
+            result = self._tx.command(target, MAV_CMD_SET_MESSAGE_INTERVAL,
+                                      (float(TELEMETRY_IDS[name]), 1e6 / rate_hz),
+                                      self.config.ack_timeout_s, self.config.command_attempts)
+            if result.accepted:
+                self._refused.pop(name, None)
+            else:
+                self._refused[name] = result.describe()
+        origin = self.config.ekf_origin
+        if origin.enabled:
+            lat, lon, alt = origin.latitude_deg, origin.longitude_deg, origin.altitude_m
+            self.link.send(self.link.mav.set_gps_global_origin_encode(
+                target[0], round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
+                int(time.time() * 1e6)))
+
+    def _profile(self) -> AutopilotProfile | None:
+        return self._forced or self.telemetry.profile
+
+    def _command(self, command: int, params: tuple[float, ...]) -> CommandResult | str:
+        if self._target is None:
+            return "no vehicle heartbeat yet"
+        return self._tx.command(self._target, command, params, self.config.ack_timeout_s,
+                                self.config.command_attempts)
+
+    @staticmethod
+    def _answer(result: CommandResult | str, what: str) -> tuple[bool, str]:
+        if isinstance(result, str):
+            return False, f"{what}: {result}"
+        return result.accepted, f"{what}: {result.describe()}"
+
+    def arm(self) -> tuple[bool, str]:
+        """MAV_CMD_COMPONENT_ARM_DISARM(1); (accepted, what the ACK said)."""
+        result = self._answer(self._command(MAV_CMD_COMPONENT_ARM_DISARM, (1.0,)), "arm")
+        if not result[0] and self.telemetry.statustext:
+            return False, f"{result[1]}; vehicle says: {self.telemetry.statustext[-1][1]}"
+        return result
+
+    def disarm(self) -> tuple[bool, str]:
+        """MAV_CMD_COMPONENT_ARM_DISARM(0)."""
+        return self._answer(self._command(MAV_CMD_COMPONENT_ARM_DISARM, (0.0,)), "disarm")
+
+    def check_offboard_ready(self) -> str | None:
+        """Why offboard cannot be started now (None: it can). ArduPilot: GUID_OPTIONS bit 3
+        must make thrust mean thrust — set it if allowed, else refuse. PX4: the setpoint stream
+        must have run for ``offboard_stream_min_s``."""
+        profile = self._profile()
+        if self._target is None or profile is None:
+            return "no autopilot heartbeat yet"
+        if profile is ARDUPILOT:
+            return self._check_guid_options()
+        if profile is PX4:
+            since = self._stream_since
+            running = 0.0 if since is None else time.monotonic() - since
+            if running < self.config.offboard_stream_min_s:
+                return (f"PX4 needs the setpoint stream for {self.config.offboard_stream_min_s:g}"
+                        f" s before OFFBOARD; it has run {running:.2f} s")
+        return None
+
+    def _check_guid_options(self) -> str | None:
+        target = self._target
+        value = self._tx.read_param(target, "GUID_OPTIONS", self.config.ack_timeout_s,
+                                    self.config.command_attempts)
+        if value is None:
+            return "GUID_OPTIONS: no PARAM_VALUE answer; cannot confirm thrust semantics"
+        if int(value) & GUID_OPTIONS_THRUST_BIT:
+            self._problems.pop("guid_options", None)
+            return None
+        if not self.config.ardupilot_set_guid_options:
+            message = (f"ArduPilot GUID_OPTIONS = {int(value)} lacks bit 3 (8): it would read "
+                       "the thrust as a climb rate. Set GUID_OPTIONS |= 8 on the vehicle, or "
+                       "allow the bridge to with ardupilot.set_guid_options:=true")
+            self._problems["guid_options"] = message
+            return message
+        echoed = self._tx.set_param(target, "GUID_OPTIONS", int(value) | GUID_OPTIONS_THRUST_BIT,
+                                    timeout_s=self.config.ack_timeout_s,
+                                    attempts=self.config.command_attempts)
+        if echoed is None or not int(echoed) & GUID_OPTIONS_THRUST_BIT:
+            return f"GUID_OPTIONS: setting bit 3 failed (vehicle answered {echoed})"
+        self._problems.pop("guid_options", None)
+        return None
+
+    def start_offboard(self) -> tuple[bool, str]:
+        """Switch to the offboard mode (PX4 OFFBOARD, ArduPilot GUIDED_NOGPS) after the checks."""
+        why = self.check_offboard_ready()
+        if why is not None:
+            return False, f"offboard refused: {why}"
+        profile = self._profile()
+        params = profile.set_mode_params[profile.offboard_mode]
+        return self._answer(self._command(MAV_CMD_DO_SET_MODE, params),
+                            f"set mode {profile.offboard_mode}")
+
+    def _auto_engage(self) -> None:
+        """Optional sequence: wait for the vehicle, stream, offboard, arm (retrying the arm
+        while the autopilot refuses it, e.g. until its estimator is ready)."""
+        if not self.wait_for_vehicle(self.config.auto_timeout_s) or not self._running:
+            return
+        deadline = time.monotonic() + self.config.auto_timeout_s
+        steps = [self.start_offboard, self.arm]
+        while steps and self._running and time.monotonic() < deadline:
+            ok, message = steps[0]()
+            self._problems["engage"] = message
+            if ok:
+                steps.pop(0)
+            else:
+                time.sleep(self.config.auto_retry_s)
+        if not steps:
+            self._problems.pop("engage", None)
+
+    # --- status ------------------------------------------------------------------------------
+
+    def status(self) -> BridgeStatus:
+        """A snapshot (see :class:`BridgeStatus`)."""
+        now = time.monotonic()
+        age = None if self._last_heartbeat is None else now - self._last_heartbeat
+        profile = self._profile()
+        stream = self.stream_state(now)
+        if stream == "stale":
+            stream += " (stopped)" if self.config.setpoint.stale_action == "stop" else " (hold)"
+        last_text = self.telemetry.statustext[-1][1] if self.telemetry.statustext else ""
+        return BridgeStatus(
+            link=self._link_state, heartbeat_age_s=age, target=self._target,
+            autopilot=profile.name if profile else "unknown", mode=self.telemetry.mode,
+            armed=self.telemetry.armed, in_offboard=self.telemetry.in_offboard, stream=stream,
+            battery_voltage_v=self.telemetry.battery_voltage_v,
+            battery_remaining_pct=self.telemetry.battery_remaining_pct,
+            counters=self.counters, link_counters=self.link.counters,
+            throttle_clipped_high=self.throttle.clipped_high,
+            throttle_clipped_low=self.throttle.clipped_low, unpaired=self.pairer.unpaired,
+            late=self.pairer.late, message_rates_hz=self.rates.rates_hz(now),
+            refused_intervals=dict(self._refused), problems=list(self._problems.values()),
+            last_statustext=last_text)

@@ -1,0 +1,140 @@
+"""Configuration of the MAVLink bridge: one nested dataclass, whose leaves are the
+``mavlink_bridge`` node's parameters (``setpoint.rate_hz`` …; table in
+:mod:`adaptive_smc.params.bridge`, docs/parameters.md). Units: s, Hz, N, V, deg, m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .link import SigningConfig, signing_key, signing_key_from_file
+from .thrust_model import ThrustModel
+
+
+@dataclass(frozen=True)
+class ConnectionParams:
+    """Link and vehicle identification."""
+
+    url: str = "udpin:127.0.0.1:14540"
+    baud: int = 921600
+    source_system: int = 1
+    source_component: int = 191
+    target_system: int = 0
+    heartbeat_timeout_s: float = 3.0
+    reconnect_min_s: float = 0.5
+    reconnect_max_s: float = 8.0
+
+
+@dataclass(frozen=True)
+class SetpointParams:
+    """The SET_ATTITUDE_TARGET stream."""
+
+    rate_hz: float = 100.0
+    mode: str = "attitude"
+    body_rate_gain: tuple[float, float, float] = (6.5, 6.5, 2.8)
+    command_timeout_s: float = 0.2
+    stale_action: str = "stop"
+    idle_throttle: float = 0.0
+
+
+@dataclass(frozen=True)
+class ThrustParams:
+    """The throttle curve (:class:`~adaptive_smc.mavlink.thrust_model.ThrustModel`)."""
+
+    hover_throttle: float = 0.436
+    max_thrust_n: float = 18.0
+    curve: str = "linear"
+    coefficients: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 0.0)
+    battery_compensation: bool = False
+    nominal_voltage_v: float = 16.8
+
+
+@dataclass(frozen=True)
+class MocapParams:
+    """Forwarding of ``odom`` to the autopilot's estimator."""
+
+    enabled: bool = True
+    message: str = "odometry"
+    frame: str = "local_frd"
+    rate_hz: float = 50.0
+
+
+@dataclass(frozen=True)
+class TelemetryParams:
+    """Message rates requested with MAV_CMD_SET_MESSAGE_INTERVAL (0 = leave as is)."""
+
+    attitude_rate_hz: float = 50.0
+    local_position_rate_hz: float = 30.0
+    sys_status_rate_hz: float = 2.0
+    odometry_rate_hz: float = 0.0
+
+
+@dataclass(frozen=True)
+class EkfOriginParams:
+    """SET_GPS_GLOBAL_ORIGIN for a vehicle without GPS (ArduPilot needs one before it uses
+    mocap positions)."""
+
+    enabled: bool = False
+    latitude_deg: float = 47.3977
+    longitude_deg: float = 8.5456
+    altitude_m: float = 488.0
+
+
+@dataclass(frozen=True)
+class SigningParams:
+    """MAVLink 2 signing (off while both key and key_file are empty)."""
+
+    key: str = ""
+    key_file: str = ""
+    link_id: int = 0
+    allow_unsigned: bool = False
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """Everything the bridge is configured with (= the ``mavlink_bridge`` node's parameters)."""
+
+    connection: ConnectionParams = field(default_factory=ConnectionParams)
+    autopilot: str = "auto"
+    setpoint: SetpointParams = field(default_factory=SetpointParams)
+    thrust: ThrustParams = field(default_factory=ThrustParams)
+    mocap: MocapParams = field(default_factory=MocapParams)
+    telemetry: TelemetryParams = field(default_factory=TelemetryParams)
+    ekf_origin: EkfOriginParams = field(default_factory=EkfOriginParams)
+    ardupilot_set_guid_options: bool = False
+    offboard_stream_min_s: float = 1.0
+    ack_timeout_s: float = 1.0
+    command_attempts: int = 3
+    auto_engage: bool = False
+    auto_timeout_s: float = 60.0
+    auto_retry_s: float = 1.0
+    signing: SigningParams = field(default_factory=SigningParams)
+
+
+    def thrust_model(self) -> ThrustModel:
+        """The throttle curve; ``ValueError`` when the ``thrust.*`` values are unusable."""
+        t = self.thrust
+        return ThrustModel(
+            hover_throttle=t.hover_throttle, max_thrust_n=t.max_thrust_n, curve=t.curve,
+            coefficients=t.coefficients if t.curve == "polynomial" else (),
+            battery_compensation=t.battery_compensation,
+            nominal_voltage_v=t.nominal_voltage_v if t.battery_compensation else None)
+
+    def signing_config(self) -> SigningConfig | None:
+        """The signing set-up (None = off); ``LinkError`` naming ``signing.*``. The key never
+        appears in a message."""
+        s = self.signing
+        if s.key_file:
+            key = signing_key_from_file(s.key_file)
+        elif s.key:
+            key = signing_key(s.key)
+        else:
+            return None
+        return SigningConfig(key=key, link_id=s.link_id, allow_unsigned=s.allow_unsigned)
+
+    def telemetry_rates_hz(self) -> dict[str, float]:
+        """MAVLink message name → rate to request (only those > 0)."""
+        t = self.telemetry
+        rates = {"ATTITUDE": t.attitude_rate_hz, "LOCAL_POSITION_NED": t.local_position_rate_hz,
+                 "SYS_STATUS": t.sys_status_rate_hz, "ODOMETRY": t.odometry_rate_hz}
+        return {name: rate for name, rate in rates.items() if rate > 0.0}

@@ -1,0 +1,173 @@
+"""``mavlink_bridge`` node: the controller's commands to a PX4 / ArduPilot autopilot over MAVLink.
+
+Subscribes ``cmd/attitude`` (geometry_msgs/QuaternionStamped) and ``cmd/wrench``
+(geometry_msgs/WrenchStamped, ``force.z`` = collective thrust [N]), paired by stamp into
+SET_ATTITUDE_TARGET; with ``mocap.enabled`` also ``odom`` (nav_msgs/Odometry, sensor-data
+QoS), forwarded as ODOMETRY / VISION_POSITION_ESTIMATE. Publishes ``vehicle/odom``
+(nav_msgs/Odometry, ENU/FLU, the autopilot's own estimate — remap the controller's ``odom``
+to it to fly without mocap), ``vehicle/state`` (diagnostic_msgs/DiagnosticStatus: mode, armed,
+link, stream; 2 Hz), ``vehicle/battery`` (sensor_msgs/BatteryState) and ``/diagnostics``
+(1 Hz). Services (std_srvs/Trigger): ``~/arm``, ``~/disarm``, ``~/start_offboard`` — each
+answers with the autopilot's COMMAND_ACK result. All MAVLink work is in
+:mod:`adaptive_smc.mavlink.bridge`; NED/FRD never leaves that package.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import QuaternionStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import BatteryState
+from std_srvs.srv import Trigger
+
+from ..core.plant.sensors import Odometry as OdometrySample
+from ..mavlink.bridge import BridgeStatus, MavlinkBridge
+from ..mavlink.telemetry import VehicleOdometry
+from ..params.bridge import BRIDGE_SCHEMA
+from .conversions import mocap_sample, odometry_msg, stamp_ns, time_msg
+from .ros_params import SchemaParameters
+from .runner import run
+
+_LOG_BY_SEVERITY = {0: "error", 1: "error", 2: "error", 3: "error", 4: "warning",
+                    5: "info", 6: "info", 7: "debug"}
+"""MAV_SEVERITY (EMERGENCY … DEBUG) → ROS logger level."""
+
+
+def _level(status: BridgeStatus) -> int:
+    if status.link != "up":
+        return DiagnosticStatus.ERROR
+    if status.problems or status.stream.startswith("stale"):
+        return DiagnosticStatus.WARN
+    return DiagnosticStatus.OK
+
+
+def _optional(value: float | None, fmt: str = ".2f") -> str:
+    return "unknown" if value is None else format(value, fmt)
+
+
+class MavlinkBridgeNode(Node):
+    """Thin ROS shell around :class:`~adaptive_smc.mavlink.bridge.MavlinkBridge`."""
+
+    def __init__(self) -> None:
+        super().__init__("mavlink_bridge")
+        config = SchemaParameters(self, BRIDGE_SCHEMA).root
+        self._odom_pub = self.create_publisher(Odometry, "vehicle/odom", qos_profile_sensor_data)
+        self._state_pub = self.create_publisher(DiagnosticStatus, "vehicle/state", 10)
+        self._battery_pub = self.create_publisher(BatteryState, "vehicle/battery", 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._bridge = MavlinkBridge(config, on_odometry=self._publish_vehicle_odom,
+                                     on_statustext=self._log_statustext)
+        self.create_subscription(QuaternionStamped, "cmd/attitude", self._on_attitude, 10)
+        self.create_subscription(WrenchStamped, "cmd/wrench", self._on_wrench, 10)
+        if config.mocap.enabled:
+            self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
+        services = ReentrantCallbackGroup()  # they block on COMMAND_ACK; topics keep flowing
+        for name, call in (("~/arm", self._bridge.arm), ("~/disarm", self._bridge.disarm),
+                           ("~/start_offboard", self._bridge.start_offboard)):
+            self.create_service(Trigger, name, self._service(call), callback_group=services)
+        self.create_timer(0.5, self._publish_state)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self._bridge.start()
+        self.get_logger().info(
+            f"mavlink_bridge: {config.connection.url}, autopilot {config.autopilot}, setpoints "
+            f"{config.setpoint.mode} ≥ {config.setpoint.rate_hz:g} Hz, mocap "
+            f"{config.mocap.message if config.mocap.enabled else 'off'}, signing "
+            f"{'on' if config.signing_config() else 'off'}")
+
+    def _on_attitude(self, msg: QuaternionStamped) -> None:
+        q = msg.quaternion
+        self._bridge.submit_attitude(stamp_ns(msg.header.stamp), (q.w, q.x, q.y, q.z))
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        self._bridge.submit_thrust(stamp_ns(msg.header.stamp), msg.wrench.force.z)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        self._bridge.submit_mocap(mocap_sample(msg))
+
+    @staticmethod
+    def _service(call):
+        def handle(_request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+            response.success, response.message = call()
+            return response
+        return handle
+
+    def _publish_vehicle_odom(self, odom: VehicleOdometry) -> None:
+        sample = OdometrySample(np.array([odom.position_m]), np.array([odom.orientation_wxyz]),
+                                np.array([odom.velocity_body_mps]),
+                                np.array([odom.angular_velocity_body_radps]))
+        self._odom_pub.publish(odometry_msg(self.get_clock().now().nanoseconds, sample))
+
+    def _log_statustext(self, severity: int, text: str) -> None:
+        log = getattr(self.get_logger(), _LOG_BY_SEVERITY.get(severity, "info"))
+        log(f"vehicle: {text}")
+
+    def _publish_state(self) -> None:
+        status = self._bridge.status()
+        msg = DiagnosticStatus(name="vehicle", level=_level(status),
+                               message=f"{status.mode}, {'armed' if status.armed else 'disarmed'}"
+                                       f", link {status.link}")
+        msg.hardware_id = "unknown" if status.target is None else \
+            f"sysid {status.target[0]} compid {status.target[1]}"
+        msg.values = [KeyValue(key=k, value=v) for k, v in (
+            ("autopilot", status.autopilot), ("mode", status.mode),
+            ("armed", str(status.armed)), ("in_offboard", str(status.in_offboard)),
+            ("stream", status.stream), ("link", status.link),
+            ("battery_voltage_v", _optional(status.battery_voltage_v)),
+            ("last_statustext", status.last_statustext))]
+        self._state_pub.publish(msg)
+        battery = BatteryState()
+        battery.header.stamp = time_msg(self.get_clock().now().nanoseconds)
+        battery.voltage = math.nan if status.battery_voltage_v is None \
+            else status.battery_voltage_v
+        battery.percentage = math.nan if status.battery_remaining_pct is None \
+            else status.battery_remaining_pct / 100.0
+        battery.present = status.battery_voltage_v is not None
+        self._battery_pub.publish(battery)
+
+    def _publish_diagnostics(self) -> None:
+        s = self._bridge.status()
+        status = DiagnosticStatus(name="adaptive_smc: mavlink_bridge", level=_level(s),
+                                  hardware_id=self._bridge.config.connection.url)
+        status.message = "; ".join([f"link {s.link}", f"stream {s.stream}", *s.problems])
+        c, lc = s.counters, s.link_counters
+        values = {
+            "heartbeat_age_s": _optional(s.heartbeat_age_s), "target": str(s.target),
+            "autopilot": s.autopilot, "mode": s.mode, "armed": str(s.armed),
+            "commands": str(c.commands), "commands_rejected": str(c.commands_rejected),
+            "setpoints_sent": str(c.setpoints_sent), "stale_events": str(c.stale_events),
+            "throttle_clipped_high": str(s.throttle_clipped_high),
+            "throttle_clipped_low": str(s.throttle_clipped_low),
+            "unpaired_commands": str(s.unpaired), "late_commands": str(s.late),
+            "mocap_sent": str(c.mocap_sent), "mocap_rejected": str(c.mocap_rejected),
+            "heartbeats_lost": str(c.heartbeats_lost), "link_reopened": str(lc.reopened),
+            "rx_accepted": str(lc.accepted), "rx_bad_data": str(lc.bad_data),
+            "rx_signature_rejected": str(lc.signature_rejected),
+            "rx_other_system": str(lc.other_system), "tx_messages": str(lc.sent),
+            **{f"rate_hz.{k}": f"{v:.1f}" for k, v in sorted(s.message_rates_hz.items())},
+            **{f"interval_refused.{k}": v for k, v in s.refused_intervals.items()},
+        }
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = time_msg(self.get_clock().now().nanoseconds)
+        self._diag_pub.publish(msg)
+
+    def close(self) -> None:
+        """Stop the bridge's threads and close the link."""
+        self._bridge.stop()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``ros2 run adaptive_smc mavlink_bridge --ros-args --params-file <bridge>.yaml``."""
+    return run(MavlinkBridgeNode, "mavlink_bridge", argv,
+               make_executor=lambda: MultiThreadedExecutor(num_threads=3))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,130 @@
+"""The ``mavlink_bridge`` node's parameter table over
+:class:`~adaptive_smc.mavlink.bridge_config.BridgeConfig`.
+
+Names are dotted as in a ROS 2 params YAML (``setpoint.rate_hz``); every one has a range or
+choices and a description with its unit (``docs/parameters.md``). Values the bridge cannot
+use (an unreadable key file, a throttle curve that is not monotonic) are refused at start-up
+with the parameter's name.
+"""
+
+from __future__ import annotations
+
+from ..mavlink.autopilot import PROFILES
+from ..mavlink.bridge_config import BridgeConfig
+from ..mavlink.link import LinkError, validate_url
+from ..mavlink.mocap import MOCAP_FRAMES, MOCAP_MESSAGES
+from ..mavlink.setpoint import ATTITUDE_MODES
+from ..mavlink.thrust_model import CURVES
+from .nodes import NodeSchema
+from .schema import ParameterError, ParamSpec
+
+
+def _range(description: str, low: float, high: float, exclusive: bool = False,
+           read_only: bool = False) -> ParamSpec:
+    return ParamSpec(description, low=low, high=high, low_exclusive=exclusive,
+                     read_only=read_only)
+
+
+def _rate(description: str, low: float = 0.0) -> ParamSpec:
+    return _range(description + " [Hz]", low, 1000.0, read_only=True)
+
+
+_RO = {"read_only": True}
+BRIDGE_SPECS: dict[str, ParamSpec] = {
+    "connection.url": ParamSpec("MAVLink link: udpin:HOST:PORT, udpout:HOST:PORT, "
+                                "tcp:HOST:PORT, tcpin:HOST:PORT or a serial device", **_RO),
+    "connection.baud": _range("serial baud rate [bit/s]", 1200, 12_000_000, read_only=True),
+    "connection.source_system": _range("our MAVLink system id (usually the vehicle's)", 1, 255,
+                                       read_only=True),
+    "connection.source_component": _range("our component id (191 = onboard computer)", 1, 255,
+                                          read_only=True),
+    "connection.target_system": _range("vehicle system id; 0 = the first autopilot heard", 0,
+                                       255, read_only=True),
+    "connection.heartbeat_timeout_s": _range("vehicle HEARTBEAT older than this = link lost [s]",
+                                             0.5, 60.0, read_only=True),
+    "connection.reconnect_min_s": _range("first reconnect back-off [s]", 0.05, 60.0,
+                                         read_only=True),
+    "connection.reconnect_max_s": _range("longest reconnect back-off [s]", 0.05, 600.0,
+                                         read_only=True),
+    "autopilot": ParamSpec("autopilot: detected from its HEARTBEAT, or forced",
+                           choices=("auto", *PROFILES), read_only=True),
+    "setpoint.rate_hz": _range("SET_ATTITUDE_TARGET stream rate, at least [Hz]", 50.0, 1000.0,
+                               read_only=True),
+    "setpoint.mode": ParamSpec("attitude target, or body rates from an attitude P loop on the "
+                               "bridge (all three rate bits used together)",
+                               choices=ATTITUDE_MODES, read_only=True),
+    "setpoint.body_rate_gain": _range("body_rate mode: attitude P gain (roll, pitch, yaw) [1/s]",
+                                      0.0, 50.0, exclusive=True, read_only=True),
+    "setpoint.command_timeout_s": _range("commands older than this are stale [s]", 0.01, 10.0,
+                                         read_only=True),
+    "setpoint.stale_action": ParamSpec("stale commands: stop the stream (autopilot failsafe "
+                                       "acts) or hold level at hover throttle",
+                                       choices=("stop", "hold"), read_only=True),
+    "setpoint.idle_throttle": _range("throttle of the pre-command (idle) stream [0..1]", 0.0,
+                                     1.0, read_only=True),
+    "thrust.hover_throttle": _range("throttle that hovers the vehicle (MPC_THR_HOVER, "
+                                    "MOT_THST_HOVER) [0..1]", 0.0, 1.0, exclusive=True, **_RO),
+    "thrust.max_thrust_n": _range("total thrust at throttle 1, nominal voltage [N]", 0.0, 1e4,
+                                  exclusive=True, read_only=True),
+    "thrust.curve": ParamSpec("throttle curve f(u)", choices=CURVES, read_only=True),
+    "thrust.coefficients": _range("polynomial curve: c0..c3 of f(u) = Σ c_k u^k (Σ c_k = 1)",
+                                  -10.0, 10.0, read_only=True),
+    "thrust.battery_compensation": ParamSpec("scale available thrust by (V/V_nom)² from "
+                                             "SYS_STATUS", **_RO),
+    "thrust.nominal_voltage_v": _range("battery voltage at which max_thrust_n holds [V]", 0.0,
+                                       100.0, exclusive=True, read_only=True),
+    "mocap.enabled": ParamSpec("forward odom to the autopilot (external vision)", **_RO),
+    "mocap.message": ParamSpec("message used", choices=MOCAP_MESSAGES, read_only=True),
+    "mocap.frame": ParamSpec("ODOMETRY pose frame", choices=tuple(MOCAP_FRAMES), read_only=True),
+    "mocap.rate_hz": _range("forwarding rate, at most [Hz]", 30.0, 1000.0, read_only=True),
+    "telemetry.attitude_rate_hz": _rate("ATTITUDE rate requested (0 = leave)"),
+    "telemetry.local_position_rate_hz": _rate("LOCAL_POSITION_NED rate requested (0 = leave)"),
+    "telemetry.sys_status_rate_hz": _rate("SYS_STATUS rate requested (0 = leave)"),
+    "telemetry.odometry_rate_hz": _rate("ODOMETRY rate requested (0 = leave)"),
+    "ekf_origin.enabled": ParamSpec("send SET_GPS_GLOBAL_ORIGIN on link up", **_RO),
+    "ekf_origin.latitude_deg": _range("origin latitude [deg]", -90.0, 90.0, read_only=True),
+    "ekf_origin.longitude_deg": _range("origin longitude [deg]", -180.0, 180.0, read_only=True),
+    "ekf_origin.altitude_m": _range("origin altitude AMSL [m]", -1000.0, 10000.0,
+                                    read_only=True),
+    "ardupilot_set_guid_options": ParamSpec("ArduPilot: allow the bridge to set GUID_OPTIONS "
+                                            "bit 3 (thrust as thrust); else offboard is refused "
+                                            "while it is clear", **_RO),
+    "offboard_stream_min_s": _range("setpoint stream time before PX4 OFFBOARD [s]", 1.0, 60.0,
+                                    read_only=True),
+    "ack_timeout_s": _range("wait for each COMMAND_ACK / PARAM_VALUE [s]", 0.05, 30.0,
+                            read_only=True),
+    "command_attempts": _range("sends of a command before giving up", 1, 20, read_only=True),
+    "auto_engage": ParamSpec("on link up: offboard mode then arm, automatically", **_RO),
+    "auto_timeout_s": _range("give the automatic sequence this long [s]", 1.0, 3600.0,
+                             read_only=True),
+    "auto_retry_s": _range("retry period of a refused step (e.g. arming before the EKF is "
+                           "ready) [s]", 0.05, 60.0, read_only=True),
+    "signing.key": ParamSpec("MAVLink 2 signing key: 64 hex digits or a passphrase "
+                             "(SHA-256); '' = see key_file. Prefer key_file: a parameter is "
+                             "readable with ros2 param get", **_RO),
+    "signing.key_file": ParamSpec("file with the key (32 bytes, 64 hex digits or a "
+                                  "passphrase); '' = no signing unless key is set", **_RO),
+    "signing.link_id": _range("our link id in signatures", 0, 255, read_only=True),
+    "signing.allow_unsigned": ParamSpec("accept unsigned incoming messages while signing", **_RO),
+}
+
+
+def _check(p: BridgeConfig) -> None:
+    try:
+        validate_url(p.connection.url)
+    except LinkError as exc:
+        raise ParameterError(str(exc)) from None
+    if p.connection.reconnect_min_s > p.connection.reconnect_max_s:
+        raise ParameterError("connection.reconnect_min_s: must be ≤ connection.reconnect_max_s "
+                             f"({p.connection.reconnect_max_s:g})")
+    try:
+        p.thrust_model()
+    except ValueError as exc:
+        raise ParameterError(f"thrust: {exc}") from None
+    try:
+        p.signing_config()
+    except LinkError as exc:
+        raise ParameterError(str(exc)) from None
+
+
+BRIDGE_SCHEMA = NodeSchema("mavlink_bridge", BridgeConfig(), BRIDGE_SPECS, check=_check)

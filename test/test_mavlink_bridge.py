@@ -1,0 +1,379 @@
+"""The MAVLink bridge core over real sockets, read by an independent pymavlink endpoint.
+
+Every test runs the bridge (adaptive_smc.mavlink.bridge) on 127.0.0.1 against
+:class:`mavlink_endpoint.ScriptedAutopilot` — plain pymavlink — and judges the bytes it sends.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import random
+import socket
+import time
+
+import numpy as np
+import pytest
+from mavlink_endpoint import (
+    MAV_AUTOPILOT_ARDUPILOTMEGA,
+    ScriptedAutopilot,
+    free_tcp_port,
+    free_udp_port,
+)
+
+from adaptive_smc.mavlink.bridge import MavlinkBridge
+from adaptive_smc.mavlink.bridge_config import (
+    BridgeConfig,
+    ConnectionParams,
+    SetpointParams,
+    SigningParams,
+    TelemetryParams,
+)
+from adaptive_smc.mavlink.link import signing_key
+from adaptive_smc.mavlink.mocap import MocapSample
+
+pytestmark = pytest.mark.mavlink
+
+QUIET = TelemetryParams(attitude_rate_hz=0.0, local_position_rate_hz=0.0, sys_status_rate_hz=0.0)
+
+
+def _config(url: str, **changes) -> BridgeConfig:
+    base = BridgeConfig(connection=ConnectionParams(url=url, heartbeat_timeout_s=1.0,
+                                                    reconnect_min_s=0.1, reconnect_max_s=0.4),
+                        telemetry=QUIET, ack_timeout_s=0.3)
+    return dataclasses.replace(base, **changes)
+
+
+@pytest.fixture
+def pair(request):
+    """(bridge, scripted autopilot) on a fresh UDP port; kwargs via indirect parametrize."""
+    options = getattr(request, "param", {})
+    port = free_udp_port()
+    bridge = MavlinkBridge(_config(f"udpin:127.0.0.1:{port}", **options.get("config", {})))
+    bridge.start()
+    vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}", **options.get("vehicle", {}))
+    assert bridge.wait_for_vehicle(5.0), "the bridge never heard the vehicle's HEARTBEAT"
+    yield bridge, vehicle
+    bridge.stop()
+    vehicle.close()
+
+
+def _command(bridge: MavlinkBridge, stamp_ns: int, yaw_enu_rad: float, thrust_n: float) -> None:
+    bridge.submit_attitude(stamp_ns, (math.cos(yaw_enu_rad / 2), 0.0, 0.0,
+                                      math.sin(yaw_enu_rad / 2)))
+    bridge.submit_thrust(stamp_ns, thrust_n)
+
+
+def _last_setpoint_after(vehicle: ScriptedAutopilot, t_s: float, timeout_s: float = 2.0):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        late = [m for t, m in vehicle.received["SET_ATTITUDE_TARGET"] if t > t_s]
+        if late:
+            return late[-1]
+        time.sleep(0.01)
+    raise AssertionError("no SET_ATTITUDE_TARGET after the command")
+
+
+@pytest.mark.parametrize("pair", [{"vehicle": {"system": 42, "component": 7}}], indirect=True)
+def test_heartbeat_identity_and_target_from_the_vehicles_heartbeat(pair):
+    bridge, vehicle = pair
+    beats = vehicle.wait_for("HEARTBEAT", 2, timeout_s=3.0)
+    assert all(b.type == 18 and b.autopilot == 8 for b in beats)  # onboard controller
+    times = [t for t, _ in vehicle.received["HEARTBEAT"]]
+    assert 0.8 < times[1] - times[0] < 1.2
+    sp = vehicle.wait_for("SET_ATTITUDE_TARGET")[-1]
+    assert (sp.target_system, sp.target_component) == (42, 7)  # component from the heartbeat
+    assert bridge.status().autopilot == "px4"
+
+
+def test_setpoint_frames_thrust_and_type_mask(pair):
+    bridge, vehicle = pair
+    t = time.monotonic()
+    _command(bridge, 1_000, math.pi / 2, 7.848)  # facing north in ENU = yaw 0 in NED
+    sp = _last_setpoint_after(vehicle, t)
+    assert sp.type_mask == 7  # the three rate bits together; never THROTTLE_IGNORE (64)
+    assert np.allclose(sp.q, [1.0, 0.0, 0.0, 0.0], atol=1e-6)
+    assert abs(np.linalg.norm(sp.q) - 1.0) < 1e-6
+    assert sp.thrust == pytest.approx(7.848 / 18.0, abs=1e-6)  # default linear model, 18 N
+    t = time.monotonic()
+    _command(bridge, 2_000, 0.0, 18.0 * 1.5)  # facing east (ENU 0) = NED yaw +90°; too much
+    sp = _last_setpoint_after(vehicle, t)
+    yaw_ned = math.atan2(2 * (sp.q[0] * sp.q[3] + sp.q[1] * sp.q[2]),
+                         1 - 2 * (sp.q[2] ** 2 + sp.q[3] ** 2))
+    assert yaw_ned == pytest.approx(math.pi / 2, abs=1e-6)
+    assert sp.thrust == 1.0
+    assert bridge.status().throttle_clipped_high == 1  # clipped, and counted
+
+
+def test_stream_keeps_the_rate_and_stops_when_commands_go_stale(pair):
+    bridge, vehicle = pair
+    vehicle.base_mode = 129  # armed (a disarmed vehicle gets the idle stream instead)
+    start = time.monotonic()
+    for k in range(20):  # 20 Hz controller, for 1 s
+        _command(bridge, 10_000 + k, 0.3, 8.0)
+        time.sleep(0.05)
+    end = time.monotonic()
+    during = [t for t, _ in vehicle.received["SET_ATTITUDE_TARGET"] if start < t < end]
+    assert len(during) / (end - start) > 90.0  # ≥ the 100 Hz stream, not the 20 Hz input
+    time.sleep(0.5)  # > command_timeout_s (0.2 s)
+    assert bridge.status().stream == "stale (stopped)"
+    n = len(vehicle.received["SET_ATTITUDE_TARGET"])
+    time.sleep(0.3)
+    assert len(vehicle.received["SET_ATTITUDE_TARGET"]) == n  # the stream stopped
+    assert bridge.status().counters.stale_events == 1
+
+
+@pytest.mark.parametrize("pair", [{"config": {"setpoint": SetpointParams(stale_action="hold")}}],
+                         indirect=True)
+def test_stale_hold_streams_level_at_hover_throttle(pair):
+    bridge, vehicle = pair
+    vehicle.base_mode = 129
+    time.sleep(0.3)
+    _command(bridge, 5, 0.0, 12.0)
+    time.sleep(0.5)
+    t = time.monotonic()
+    sp = _last_setpoint_after(vehicle, t)
+    assert sp.thrust == pytest.approx(0.436, abs=1e-6)
+    roll = math.atan2(2 * (sp.q[0] * sp.q[1] + sp.q[2] * sp.q[3]),
+                      1 - 2 * (sp.q[1] ** 2 + sp.q[2] ** 2))
+    assert roll == pytest.approx(0.0, abs=1e-6)
+    assert bridge.status().stream == "stale (hold)"
+
+
+def test_idle_stream_before_any_command_and_again_once_disarmed(pair):
+    bridge, vehicle = pair
+    sps = vehicle.wait_for("SET_ATTITUDE_TARGET", 20)
+    assert all(sp.thrust == 0.0 and sp.type_mask == 7 for sp in sps)
+    vehicle.base_mode = 129
+    time.sleep(0.3)
+    _command(bridge, 9, 0.0, 9.0)
+    time.sleep(0.5)
+    assert bridge.status().stream == "stale (stopped)"
+    vehicle.base_mode = 1  # the flight ended: disarmed
+    time.sleep(0.5)
+    t = time.monotonic()
+    assert bridge.status().stream == "idle"
+    assert _last_setpoint_after(vehicle, t).thrust == 0.0
+
+
+def test_unpaired_and_non_finite_commands_are_counted_not_sent(pair):
+    bridge, vehicle = pair
+    bridge.submit_attitude(100, (1.0, 0.0, 0.0, 0.0))
+    bridge.submit_thrust(200, 8.0)  # another stamp: no pair
+    _command(bridge, 300, math.nan, 8.0)
+    status = bridge.status()
+    assert status.unpaired >= 1 and status.counters.commands_rejected == 1
+    assert all(sp.thrust == 0.0 for sp in vehicle.messages("SET_ATTITUDE_TARGET"))
+
+
+def test_arm_disarm_surface_the_command_ack(pair):
+    bridge, vehicle = pair
+    vehicle.command_results[400] = 4  # MAV_RESULT_FAILED, as ArduPilot before its EKF is ready
+    vehicle.send("statustext", 3, b"PreArm: Need Alt Estimate")
+    time.sleep(0.1)
+    ok, message = bridge.arm()
+    assert not ok and "FAILED (result 4)" in message and "Need Alt Estimate" in message
+    vehicle.command_results[400] = 0
+    assert bridge.arm() == (True, "arm: ACCEPTED")
+    arm = vehicle.messages("COMMAND_LONG")[-1]
+    assert (arm.command, arm.param1, arm.target_system, arm.target_component) == (400, 1, 1, 1)
+    assert bridge.disarm()[0]
+    assert vehicle.messages("COMMAND_LONG")[-1].param1 == 0
+
+
+def test_px4_offboard_only_after_one_second_of_stream(pair):
+    bridge, vehicle = pair
+    ok, message = bridge.start_offboard()
+    if not ok:  # the idle stream began < 1 s ago
+        assert "stream" in message
+        time.sleep(1.05)
+        ok, message = bridge.start_offboard()
+    assert ok, message
+    mode = [m for m in vehicle.messages("COMMAND_LONG") if m.command == 176][-1]
+    assert (mode.param1, mode.param2, mode.param3) == (1, 6, 0)  # custom, OFFBOARD main mode
+
+
+@pytest.mark.parametrize("pair", [{"vehicle": {"autopilot": MAV_AUTOPILOT_ARDUPILOTMEGA}}],
+                         indirect=True)
+def test_ardupilot_offboard_refused_while_guid_options_reads_thrust_as_climb_rate(pair):
+    bridge, vehicle = pair
+    vehicle.params["GUID_OPTIONS"] = 0.0
+    ok, message = bridge.start_offboard()
+    assert not ok and "GUID_OPTIONS" in message and "climb rate" in message
+    assert not [m for m in vehicle.messages("COMMAND_LONG") if m.command == 176]
+    vehicle.params["GUID_OPTIONS"] = 8.0
+    ok, message = bridge.start_offboard()
+    assert ok, message
+    mode = [m for m in vehicle.messages("COMMAND_LONG") if m.command == 176][-1]
+    assert (mode.param1, mode.param2) == (1, 20)  # GUIDED_NOGPS
+
+
+@pytest.mark.parametrize("pair", [{"vehicle": {"autopilot": MAV_AUTOPILOT_ARDUPILOTMEGA},
+                                   "config": {"ardupilot_set_guid_options": True}}],
+                         indirect=True)
+def test_ardupilot_guid_options_set_when_allowed(pair):
+    bridge, vehicle = pair
+    vehicle.params["GUID_OPTIONS"] = 1.0
+    ok, message = bridge.start_offboard()
+    assert ok, message
+    sets = vehicle.messages("PARAM_SET")
+    assert sets and sets[-1].param_id == "GUID_OPTIONS" and sets[-1].param_value == 9.0
+
+
+def test_mocap_forwarded_as_odometry_in_ned_frd(pair):
+    bridge, vehicle = pair
+    q_yaw90 = (math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4))
+    bridge.submit_mocap(MocapSample(123_456_789, (1.0, 2.0, 3.0), q_yaw90, (0.5, 0.0, 0.1),
+                                    (0.0, 0.0, 0.2)))
+    odo = vehicle.wait_for("ODOMETRY")[-1]
+    assert (odo.frame_id, odo.child_frame_id, odo.estimator_type) == (20, 12, 2)
+    assert (odo.x, odo.y, odo.z) == pytest.approx((2.0, 1.0, -3.0))
+    assert np.allclose(odo.q, [1.0, 0.0, 0.0, 0.0], atol=1e-6)  # facing north
+    assert (odo.vx, odo.vy, odo.vz) == pytest.approx((0.5, 0.0, -0.1))
+    assert odo.yawspeed == pytest.approx(-0.2)
+    assert math.isnan(odo.pose_covariance[0]) and odo.time_usec == 123_456
+    for k in range(10):  # far above mocap.rate_hz: decimated
+        bridge.submit_mocap(MocapSample(200_000_000 + k, (0.0, 0.0, 1.0), q_yaw90,
+                                        (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    assert bridge.status().counters.mocap_decimated >= 9
+
+
+def test_telemetry_becomes_enu_flu_odometry():
+    port = free_udp_port()
+    received = []
+    bridge = MavlinkBridge(_config(f"udpin:127.0.0.1:{port}"), on_odometry=received.append)
+    bridge.start()
+    vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}")
+    try:
+        assert bridge.wait_for_vehicle(5.0)
+        vehicle.send("attitude", 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5)  # facing north, yawing right
+        time.sleep(0.1)
+        vehicle.send("local_position_ned", 0, 1.0, 2.0, -3.0, 1.0, 0.0, 0.0)  # moving north
+        deadline = time.monotonic() + 2.0
+        while not received and time.monotonic() < deadline:
+            time.sleep(0.01)
+        odom = received[-1]
+        assert odom.position_m == pytest.approx((2.0, 1.0, 3.0))
+        assert odom.orientation_wxyz == pytest.approx((math.cos(math.pi / 4), 0, 0,
+                                                       math.sin(math.pi / 4)))
+        assert odom.velocity_body_mps == pytest.approx((1.0, 0.0, 0.0), abs=1e-9)  # forward
+        assert odom.angular_velocity_body_radps == pytest.approx((0.0, 0.0, -0.5))
+    finally:
+        bridge.stop()
+        vehicle.close()
+
+
+def test_message_intervals_requested_and_refusals_reported():
+    port = free_udp_port()
+    config = dataclasses.replace(_config(f"udpin:127.0.0.1:{port}"),
+                                 telemetry=TelemetryParams(attitude_rate_hz=50.0,
+                                                           local_position_rate_hz=25.0,
+                                                           sys_status_rate_hz=0.0))
+    bridge = MavlinkBridge(config)
+    bridge.start()
+    vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}")
+    vehicle.command_results[511] = 2  # refuses, as ArduPilot does for some messages
+    try:
+        commands = vehicle.wait_for("COMMAND_LONG", 2)
+        asked = {(c.param1, c.param2) for c in commands if c.command == 511}
+        assert {(30.0, 20000.0), (32.0, 40000.0)} <= asked
+        time.sleep(1.5)  # retries of the refused ones are not needed: DENIED is an answer
+        refused = bridge.status().refused_intervals
+        assert refused.get("ATTITUDE", "").startswith("DENIED (result 2)")
+    finally:
+        bridge.stop()
+        vehicle.close()
+
+
+def test_heartbeat_loss_reported_and_link_reopened_then_recovered(pair):
+    bridge, vehicle = pair
+    vehicle.heartbeats = False
+    time.sleep(1.5)  # heartbeat_timeout_s = 1 s
+    status = bridge.status()
+    assert status.link == "lost" and status.counters.heartbeats_lost == 1
+    time.sleep(0.6)
+    assert bridge.link.counters.reopened >= 2  # back-off 0.1, 0.2, 0.4 s
+    vehicle.heartbeats = True
+    deadline = time.monotonic() + 3.0
+    while bridge.status().link != "up" and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert bridge.status().link == "up"
+
+
+def test_tcp_link_reconnects_after_the_server_restarts():
+    port = free_tcp_port()
+    server = ScriptedAutopilot(f"tcpin:127.0.0.1:{port}")
+    bridge = MavlinkBridge(_config(f"tcp:127.0.0.1:{port}"))
+    bridge.start()
+    try:
+        assert bridge.wait_for_vehicle(5.0)
+        server.wait_for("HEARTBEAT")
+        server.close()
+        time.sleep(1.5)
+        assert bridge.status().link == "lost"
+        server = ScriptedAutopilot(f"tcpin:127.0.0.1:{port}")
+        server.wait_for("HEARTBEAT", timeout_s=6.0)  # the bridge came back by itself
+        deadline = time.monotonic() + 3.0
+        while bridge.status().link != "up" and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert bridge.status().link == "up"
+    finally:
+        bridge.stop()
+        server.close()
+
+
+def test_other_systems_ignored_and_counted(pair):
+    bridge, _ = pair
+    port = bridge.config.connection.url.rsplit(":", 1)[1]
+    stranger = ScriptedAutopilot(f"udpout:127.0.0.1:{port}", system=99)
+    try:
+        stranger.send("command_ack", 400, 0)
+        time.sleep(0.5)
+        assert bridge.status().link_counters.other_system >= 1
+        assert bridge.status().target == (1, 1)
+    finally:
+        stranger.close()
+
+
+KEY = signing_key("correct horse battery staple")
+
+
+@pytest.mark.parametrize("vehicle_key,accepted", [(KEY, True), (None, False),
+                                                  (signing_key("wrong"), False)])
+def test_signing_accepts_only_correctly_signed_messages(vehicle_key, accepted):
+    port = free_udp_port()
+    config = _config(f"udpin:127.0.0.1:{port}",
+                     signing=SigningParams(key="correct horse battery staple"))
+    bridge = MavlinkBridge(config)
+    bridge.start()
+    vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}", key=vehicle_key)
+    try:
+        assert bridge.wait_for_vehicle(2.0) is accepted
+        if accepted:  # and what the bridge sends is signed with the key
+            vehicle.wait_for("SET_ATTITUDE_TARGET")
+            assert vehicle.conn.mav.signing.goodsig_count > 0
+        else:
+            assert bridge.status().link_counters.signature_rejected >= 5
+        assert "correct horse" not in repr(bridge.config.signing_config())
+    finally:
+        bridge.stop()
+        vehicle.close()
+
+
+def test_fuzzed_bytes_are_counted_and_the_link_survives(pair):
+    bridge, vehicle = pair
+    port = int(bridge.config.connection.url.rsplit(":", 1)[1])
+    rng = random.Random(4)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        for _ in range(300):
+            junk = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300)))
+            if rng.random() < 0.3:  # a valid-looking MAVLink 2 header in front
+                junk = b"\xfd" + bytes([rng.randrange(256)]) + b"\x00\x00" + junk
+            s.sendto(junk, ("127.0.0.1", port))
+    time.sleep(0.5)
+    status = bridge.status()
+    assert status.link_counters.bad_data > 100
+    assert status.link == "up" and status.target == (1, 1)
+    t = time.monotonic()
+    _command(bridge, 77, 0.0, 8.0)
+    assert _last_setpoint_after(vehicle, t).thrust > 0.0
