@@ -1,0 +1,128 @@
+"""The ``mavlink_bridge`` node as a real ROS 2 process: topics in, MAVLink bytes out (read by an
+independent pymavlink endpoint), telemetry back as ``vehicle/odom``, services with the ACK."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import QuaternionStamped, WrenchStamped
+from mavlink_endpoint import ScriptedAutopilot, free_udp_port
+from nav_msgs.msg import Odometry
+from ros_harness import (
+    NodeLauncher,
+    RosClient,
+    diagnostic_status,
+    diagnostic_values,
+    sensor_qos,
+    wait_until,
+)
+
+pytestmark = [pytest.mark.ros, pytest.mark.mavlink]
+
+
+@pytest.fixture
+def bridge_and_vehicle(node_launcher: NodeLauncher):
+    port = free_udp_port()
+    node = node_launcher.start("mavlink_bridge", "-p", f"connection.url:=udpin:127.0.0.1:{port}",
+                               "-p", "connection.heartbeat_timeout_s:=1.0",
+                               "-p", "ack_timeout_s:=0.3", params_file=None)
+    node.wait_for_output("mavlink_bridge: udpin")
+    vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}", system=3, component=1)
+    vehicle.wait_for("HEARTBEAT", timeout_s=10.0)
+    yield node, vehicle
+    vehicle.close()
+
+
+def _publish_command(client: RosClient, attitude_pub, wrench_pub, stamp_ns: int,
+                     yaw_enu_rad: float, thrust_n: float) -> None:
+    stamp = client.node.get_clock().now().to_msg()
+    stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    att = QuaternionStamped()
+    att.header.stamp = stamp
+    att.quaternion.w, att.quaternion.z = math.cos(yaw_enu_rad / 2), math.sin(yaw_enu_rad / 2)
+    wrench = WrenchStamped()
+    wrench.header.stamp = stamp
+    wrench.wrench.force.z = thrust_n
+    wrench_pub.publish(wrench)  # either order pairs
+    attitude_pub.publish(att)
+
+
+def test_commands_become_attitude_targets_and_telemetry_comes_back(bridge_and_vehicle,
+                                                                   ros_client: RosClient):
+    node, vehicle = bridge_and_vehicle
+    odom_log = ros_client.subscribe(Odometry, "vehicle/odom", sensor_qos())
+    state_log = ros_client.subscribe(DiagnosticStatus, "vehicle/state")
+    attitude_pub = ros_client.publisher(QuaternionStamped, "cmd/attitude")
+    wrench_pub = ros_client.publisher(WrenchStamped, "cmd/wrench")
+    wait_until(lambda: node.alive() and ros_client.node.count_subscribers("cmd/wrench") > 0
+               and ros_client.node.count_subscribers("cmd/attitude") > 0, 10.0,
+               "the bridge's subscriptions")
+
+    def targets_with_thrust(throttle: float) -> list:
+        return [m for m in vehicle.messages("SET_ATTITUDE_TARGET")
+                if abs(m.thrust - throttle) < 1e-6]
+
+    for k in range(30):  # DDS matching may lose the first few
+        _publish_command(ros_client, attitude_pub, wrench_pub, 1_000_000 + k, math.pi / 2, 9.0)
+        time.sleep(0.02)
+        if targets_with_thrust(9.0 / 18.0):
+            break
+    sp = wait_until(lambda: targets_with_thrust(9.0 / 18.0), 5.0, "the paired command")[-1]
+    assert (sp.target_system, sp.target_component, sp.type_mask) == (3, 1, 7)
+    assert sp.q == pytest.approx([1.0, 0.0, 0.0, 0.0], abs=1e-6)  # ENU north = NED yaw 0
+
+    vehicle.send("attitude", 0, 0.0, 0.0, math.pi / 2, 0.0, 0.0, 0.0)  # facing east
+    vehicle.send("local_position_ned", 0, 1.0, 2.0, -0.5, 0.0, 0.0, 0.0)
+    odom = odom_log.wait_for(1, timeout_s=5.0)[-1]
+    assert (odom.header.frame_id, odom.child_frame_id) == ("world", "base_link")
+    p = odom.pose.pose.position
+    assert (p.x, p.y, p.z) == pytest.approx((2.0, 1.0, 0.5))
+    assert odom.pose.pose.orientation.w == pytest.approx(1.0, abs=1e-6)  # ENU yaw 0 = east
+    state = wait_until(lambda: state_log.messages()[-1] if len(state_log) else None, 5.0,
+                       "vehicle/state")
+    assert {kv.key: kv.value for kv in state.values}["autopilot"] == "px4"
+
+
+def test_services_answer_with_the_command_ack(bridge_and_vehicle, ros_client: RosClient):
+    _, vehicle = bridge_and_vehicle
+    vehicle.command_results[400] = 4
+    answer = ros_client.trigger("/mavlink_bridge/arm", timeout_s=10.0)
+    assert not answer.success and "FAILED (result 4)" in answer.message
+    vehicle.command_results[400] = 0
+    assert ros_client.trigger("/mavlink_bridge/arm").success
+    assert ros_client.trigger("/mavlink_bridge/disarm").success
+    time.sleep(1.0)  # the idle stream has run ≥ 1 s: PX4 OFFBOARD allowed
+    answer = ros_client.trigger("/mavlink_bridge/start_offboard")
+    assert answer.success, answer.message
+    assert [m for m in vehicle.messages("COMMAND_LONG") if m.command == 176]
+
+
+def test_heartbeat_loss_is_a_diagnostics_error_and_the_node_keeps_running(
+        bridge_and_vehicle, ros_client: RosClient):
+    node, vehicle = bridge_and_vehicle
+    diag = ros_client.subscribe(DiagnosticArray, "/diagnostics")
+
+    def bridge_level() -> int | None:
+        for msg in reversed(diag.messages()):
+            status = diagnostic_status(msg, "mavlink_bridge")
+            if status is not None:
+                return int.from_bytes(status.level, "little") if isinstance(
+                    status.level, bytes) else int(status.level)
+        return None
+
+    wait_until(lambda: bridge_level() == 0, 10.0, "an OK diagnostics status")
+    vehicle.heartbeats = False
+    wait_until(lambda: bridge_level() == 2, 10.0, "ERROR after the heartbeat stopped")
+    status = next(diagnostic_status(m, "mavlink_bridge") for m in reversed(diag.messages())
+                  if diagnostic_status(m, "mavlink_bridge") is not None)
+    assert "link lost" in status.message
+    assert int(diagnostic_values(status)["heartbeats_lost"]) == 1
+    vehicle.heartbeats = True
+    wait_until(lambda: bridge_level() == 0, 15.0, "OK again once the heartbeat is back")
+    assert node.alive()
