@@ -47,7 +47,7 @@ class ScriptedAutopilot:
         self.autopilot = autopilot
         self.custom_mode = 0
         self.base_mode = 1
-        self.command_results: dict[int, int] = {}
+        self.command_results: dict[int, int | None] = {}
         self.params: dict[str, float] = {}
         self.received: dict[str, list] = defaultdict(list)
         self.heartbeats = True
@@ -83,7 +83,8 @@ class ScriptedAutopilot:
             self.received[kind].append((time.monotonic(), msg))
             if kind == "COMMAND_LONG":
                 result = self.command_results.get(msg.command, 0)
-                self.send("command_ack", msg.command, result)
+                if result is not None:  # None: never answer
+                    self.send("command_ack", msg.command, result)
             elif kind == "PARAM_SET":
                 name = msg.param_id
                 self.params[name] = msg.param_value

@@ -4,8 +4,10 @@ independent pymavlink endpoint), telemetry back as ``vehicle/odom``, services wi
 from __future__ import annotations
 
 import math
+import threading
 import time
 
+import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
@@ -101,6 +103,32 @@ def test_services_answer_with_the_command_ack(bridge_and_vehicle, ros_client: Ro
     answer = ros_client.trigger("/mavlink_bridge/start_offboard")
     assert answer.success, answer.message
     assert [m for m in vehicle.messages("COMMAND_LONG") if m.command == 176]
+
+
+def test_commands_keep_flowing_while_a_service_waits_for_its_ack(bridge_and_vehicle,
+                                                                ros_client: RosClient):
+    _, vehicle = bridge_and_vehicle
+    vehicle.command_results[400] = None  # the ARM command is never acknowledged
+    attitude_pub = ros_client.publisher(QuaternionStamped, "cmd/attitude")
+    wrench_pub = ros_client.publisher(WrenchStamped, "cmd/wrench")
+    wait_until(lambda: ros_client.node.count_subscribers("cmd/wrench") > 0, 10.0,
+               "the bridge's subscription")
+    answers = []
+    caller = threading.Thread(target=lambda: answers.append(
+        ros_client.trigger("/mavlink_bridge/arm", timeout_s=10.0)))
+    caller.start()
+    start, k = time.monotonic(), 0
+    while caller.is_alive() and time.monotonic() - start < 8.0:
+        _publish_command(ros_client, attitude_pub, wrench_pub, 5_000_000 + k, 0.0,
+                         4.0 + 0.01 * (k % 500))
+        k += 1
+        time.sleep(0.02)
+    caller.join()
+    assert answers and not answers[0].success and "no COMMAND_ACK" in answers[0].message
+    forwarded = [t for t, m in vehicle.received["SET_ATTITUDE_TARGET"]
+                 if start < t and m.thrust > 0.2]
+    gaps = np.diff(forwarded)
+    assert len(forwarded) > 30 and gaps.max() < 0.15, f"longest gap {gaps.max():.3f} s"
 
 
 def test_heartbeat_loss_is_a_diagnostics_error_and_the_node_keeps_running(

@@ -15,13 +15,14 @@ answers with the autopilot's COMMAND_ACK result. All MAVLink work is in
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
+import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import QuaternionStamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import BatteryState
@@ -52,6 +53,51 @@ def _optional(value: float | None, fmt: str = ".2f") -> str:
     return "unknown" if value is None else format(value, fmt)
 
 
+class _ServiceHost:
+    """The bridge's Trigger services, on a helper node with its own executor thread.
+
+    Each call blocks until the autopilot's COMMAND_ACK (or its timeout: up to
+    ``ack_timeout_s × command_attempts``). On the node's own executor that would stall the
+    command subscriptions and so the setpoint stream; a multi-threaded executor would avoid it
+    but measured 60× the p99 latency (benchmarks/bench_bridge.py, docs/benchmarks.md). The
+    services keep the bridge node's names (``/<ns>/mavlink_bridge/arm`` …); the helper node
+    takes no command-line arguments (``use_global_arguments=False``), so a node-name remap
+    cannot give it the bridge's name.
+    """
+
+    def __init__(self, owner: Node, calls: dict) -> None:
+        self._node = rclpy.create_node(f"{owner.get_name()}_services",
+                                       namespace=owner.get_namespace(), context=owner.context,
+                                       use_global_arguments=False,
+                                       start_parameter_services=False)
+        base = owner.get_fully_qualified_name()
+        for name, call in calls.items():
+            self._node.create_service(Trigger, f"{base}/{name}", self._handler(call))
+        self._executor = SingleThreadedExecutor(context=owner.context)
+        self._executor.add_node(self._node)
+        self._running = True
+        self._thread = threading.Thread(target=self._spin, name="bridge-services", daemon=True)
+        self._thread.start()
+
+    @staticmethod
+    def _handler(call):
+        def handle(_request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+            response.success, response.message = call()
+            return response
+        return handle
+
+    def _spin(self) -> None:
+        while self._running and self._node.context.ok():
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        """Stop the thread and destroy the helper node."""
+        self._running = False
+        self._thread.join(timeout=2.0)
+        self._executor.shutdown(timeout_sec=1.0)
+        self._node.destroy_node()
+
+
 class MavlinkBridgeNode(Node):
     """Thin ROS shell around :class:`~adaptive_smc.mavlink.bridge.MavlinkBridge`."""
 
@@ -68,10 +114,9 @@ class MavlinkBridgeNode(Node):
         self.create_subscription(WrenchStamped, "cmd/wrench", self._on_wrench, 10)
         if config.mocap.enabled:
             self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
-        services = ReentrantCallbackGroup()  # they block on COMMAND_ACK; topics keep flowing
-        for name, call in (("~/arm", self._bridge.arm), ("~/disarm", self._bridge.disarm),
-                           ("~/start_offboard", self._bridge.start_offboard)):
-            self.create_service(Trigger, name, self._service(call), callback_group=services)
+        self._service_host = _ServiceHost(self, {"arm": self._bridge.arm,
+                                             "disarm": self._bridge.disarm,
+                                             "start_offboard": self._bridge.start_offboard})
         self.create_timer(0.5, self._publish_state)
         self.create_timer(1.0, self._publish_diagnostics)
         self._bridge.start()
@@ -90,13 +135,6 @@ class MavlinkBridgeNode(Node):
 
     def _on_odom(self, msg: Odometry) -> None:
         self._bridge.submit_mocap(mocap_sample(msg))
-
-    @staticmethod
-    def _service(call):
-        def handle(_request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-            response.success, response.message = call()
-            return response
-        return handle
 
     def _publish_vehicle_odom(self, odom: VehicleOdometry) -> None:
         sample = OdometrySample(np.array([odom.position_m]), np.array([odom.orientation_wxyz]),
@@ -159,14 +197,14 @@ class MavlinkBridgeNode(Node):
         self._diag_pub.publish(msg)
 
     def close(self) -> None:
-        """Stop the bridge's threads and close the link."""
+        """Stop the service thread and the bridge's threads; close the link."""
+        self._service_host.close()
         self._bridge.stop()
 
 
 def main(argv: list[str] | None = None) -> int:
     """``ros2 run adaptive_smc mavlink_bridge --ros-args --params-file <bridge>.yaml``."""
-    return run(MavlinkBridgeNode, "mavlink_bridge", argv,
-               make_executor=lambda: MultiThreadedExecutor(num_threads=3))
+    return run(MavlinkBridgeNode, "mavlink_bridge", argv)
 
 
 if __name__ == "__main__":

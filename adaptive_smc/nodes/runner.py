@@ -16,7 +16,6 @@ import sys
 from collections.abc import Callable, Sequence
 
 import rclpy
-from rclpy.executors import Executor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -26,12 +25,8 @@ from ..params.schema import ParameterError
 EXIT_BAD_PARAMETER = 2
 
 
-def run(make_node: Callable[[], Node], name: str, argv: Sequence[str] | None = None,
-        make_executor: Callable[[], Executor] = EventsExecutor) -> int:
-    """``rclpy.init``, build the node ``name``, spin until SIGINT/SIGTERM, shut down cleanly.
-
-    ``make_executor``: a node whose services block (waiting for another link's answer) needs
-    a multi-threaded executor, which the ``EventsExecutor`` is not."""
+def run(make_node: Callable[[], Node], name: str, argv: Sequence[str] | None = None) -> int:
+    """``rclpy.init``, build the node ``name``, spin until SIGINT/SIGTERM, shut down cleanly."""
     stop = []
     previous = {sig: signal.signal(sig, lambda *_: stop.append(True))
                 for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -44,7 +39,7 @@ def run(make_node: Callable[[], Node], name: str, argv: Sequence[str] | None = N
         except ParameterError as exc:
             print(f"[ERROR] [{name}] parameter refused: {exc}", file=sys.stderr)
             return EXIT_BAD_PARAMETER
-        executor = make_executor()
+        executor = EventsExecutor()
         executor.add_node(node)
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.05)
