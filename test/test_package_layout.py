@@ -250,7 +250,8 @@ def test_colcon_installs_share_files(colcon_workspace):
     share = colcon_workspace / "install" / PACKAGE / "share"
     assert (share / PACKAGE / "package.xml").read_bytes() == (ROOT / "package.xml").read_bytes()
     assert (share / "ament_index" / "resource_index" / "packages" / PACKAGE).is_file()
-    for pattern, sub in (("*.yaml", "config"), ("*.launch.py", "launch")):
+    for pattern, sub in (("*.yaml", "config"), ("*.yaml", "config/mavlink"),
+                         ("*.launch.py", "launch")):
         for f in sorted((ROOT / sub).glob(pattern)):
             assert (share / PACKAGE / sub / f.name).is_file(), f"{sub}/{f.name} not installed"
 

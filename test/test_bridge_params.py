@@ -1,0 +1,97 @@
+"""The mavlink_bridge parameter table and the shipped MAVLink YAMLs (no ROS needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from adaptive_smc.mavlink.bridge_config import BridgeConfig
+from adaptive_smc.params.bridge import BRIDGE_SCHEMA
+from adaptive_smc.params.nodes import CONTROLLER_SCHEMA, NodeSchema
+from adaptive_smc.params.schema import (
+    ParameterError,
+    coerce,
+    flatten,
+    flatten_mapping,
+    missing_specs,
+)
+
+MAVLINK_CONFIG = sorted((Path(__file__).resolve().parents[1] / "config" / "mavlink")
+                        .glob("*.yaml"))
+SCHEMAS: dict[str, NodeSchema] = {"mavlink_bridge": BRIDGE_SCHEMA, "controller": CONTROLLER_SCHEMA}
+
+
+def test_every_leaf_has_a_spec_and_every_default_its_own_range() -> None:
+    assert missing_specs(BridgeConfig(), BRIDGE_SCHEMA.specs) == []
+    assert sorted(set(BRIDGE_SCHEMA.specs) - set(flatten(BridgeConfig()))) == []
+    for name, default in BRIDGE_SCHEMA.defaults().items():
+        spec = BRIDGE_SCHEMA.specs[name]
+        assert coerce(name, default, default, spec) == default, name
+        assert spec.read_only, f"{name}: changing a link parameter in flight is unsafe"
+    assert BRIDGE_SCHEMA.build({}) == BridgeConfig()
+
+
+def _node_extras(section: str) -> set[str]:
+    """The node's own parameters outside its schema (the controller's odom_timeout_s …)."""
+    if section != "controller":
+        return set()
+    pytest.importorskip("rclpy")
+    from adaptive_smc.nodes.controller import EXTRA
+
+    return set(EXTRA)
+
+
+@pytest.mark.parametrize("path", MAVLINK_CONFIG, ids=[p.name for p in MAVLINK_CONFIG])
+def test_shipped_mavlink_files_are_valid_for_every_node_they_configure(path: Path) -> None:
+    doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    assert doc, path
+    for section, body in doc.items():
+        values = flatten_mapping(body["ros__parameters"])
+        schema = SCHEMAS.get(section)
+        if schema is None:
+            continue  # the plant's MAVLink-vehicle sections are checked by its own tests
+        known, unknown = schema.split_known(values)
+        schema.build(known, context=str(path))
+        assert set(unknown) <= _node_extras(section), f"{path.name}: {section} {unknown}"
+        if section == "mavlink_bridge":
+            config = BRIDGE_SCHEMA.build(values)
+            config.thrust_model()  # consistent
+            hover_n = config.thrust.hover_throttle * config.thrust.max_thrust_n
+            assert hover_n == pytest.approx(0.8 * 9.81, rel=0.02), \
+                f"{path.name}: thrust model must hover the controller's 0.8 kg model"
+
+
+@pytest.mark.parametrize("values,name", [
+    ({"connection.url": "udp://1.2.3.4"}, "connection.url"),
+    ({"connection.url": "udpin:127.0.0.1:0"}, "connection.url"),
+    ({"setpoint.rate_hz": 20.0}, "setpoint.rate_hz"),
+    ({"mocap.rate_hz": 10.0}, "mocap.rate_hz"),
+    ({"setpoint.mode": "velocity"}, "setpoint.mode"),
+    ({"autopilot": "inav"}, "autopilot"),
+    ({"thrust.curve": "polynomial", "thrust.coefficients": [0.0, 0.5, 0.0, 0.0]}, "thrust"),
+    ({"connection.reconnect_min_s": 5.0, "connection.reconnect_max_s": 1.0},
+     "connection.reconnect_min_s"),
+    ({"signing.key_file": "/nonexistent/key"}, "signing.key_file"),
+])
+def test_bad_values_refused_naming_the_parameter(values: dict, name: str) -> None:
+    with pytest.raises(ParameterError) as err:
+        BRIDGE_SCHEMA.build(values)
+    assert str(err.value).startswith(name)
+
+
+def test_the_signing_key_never_appears_in_config_reprs_or_errors(tmp_path: Path) -> None:
+    secret = "correct horse battery staple"
+    config = BRIDGE_SCHEMA.build({"signing.key": secret})
+    signing = config.signing_config()
+    assert signing is not None and secret not in repr(signing)
+    assert signing.key.hex() not in repr(signing)
+    short = tmp_path / "key"
+    short.write_bytes(b"\xff\xfe\x00")  # neither 32 bytes nor text
+    with pytest.raises(ParameterError) as err:
+        BRIDGE_SCHEMA.build({"signing.key_file": str(short)})
+    assert "\\xff" not in str(err.value)
+    (tmp_path / "hex").write_text("ab" * 32)
+    key = BRIDGE_SCHEMA.build({"signing.key_file": str(tmp_path / "hex")}).signing_config().key
+    assert key == bytes.fromhex("ab" * 32)
