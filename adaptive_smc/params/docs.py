@@ -8,7 +8,7 @@ from .vehicle_double import VEHICLE_DOUBLE_SCHEMA
 
 TABLES = ((PLANT_SCHEMA, "plant"),
           (VEHICLE_DOUBLE_SCHEMA, "plant: vehicle double (command.source = mavlink)"),
-          (CONTROLLER_SCHEMA, "controller"))
+          (CONTROLLER_SCHEMA, "controller"), (BRIDGE_SCHEMA, BRIDGE_SCHEMA.node))
 """Each table with its title."""
 
 
@@ -41,6 +41,5 @@ def _table(schema: NodeSchema, title: str, markdown: bool) -> str:
 
 
 def parameter_tables(markdown: bool = False) -> str:
-    """Every node's table."""
-    return "\n\n".join(_table(s, markdown) for s in (PLANT_SCHEMA, CONTROLLER_SCHEMA,
-                                                      BRIDGE_SCHEMA))
+    """Every node's tables (:data:`TABLES`)."""
+    return "\n\n".join(_table(schema, title, markdown) for schema, title in TABLES)
