@@ -6,4 +6,9 @@ See :mod:`.interface`.
 * :mod:`.adaptation` — update law Eq. (24) with robust modifications.
 * :mod:`.asmc` — the sliding-mode controller, formulations ``paper`` and ``cascaded``,
   adaptive (ASMC) or not (flight cases 1–2).
+* :mod:`.thrust_vector` — desired acceleration → collective thrust and attitude reference
+  (shared by the cascaded ASMC and the PID).
+* :mod:`.attitude_rate` — PX4-style attitude and body-rate loops (torques in N·m).
+* :mod:`.cascaded_pid` — PX4-style cascaded PID baseline (position → velocity → attitude →
+  rates).
 """

@@ -58,6 +58,7 @@ from ..vehicle import GRAVITY_MPS2, VehicleParams, rotor_thrust_components
 from .adaptation import AdaptationParams, RobustAdaptation
 from .interface import ControlOutput, ReferenceSample, VehicleState
 from .rbf import RBFNetwork
+from .thrust_vector import attitude_and_thrust, limit_tilt
 
 FORMULATIONS = ("paper", "cascaded")
 NN_INPUTS = ("velocity", "velocity_position")
@@ -351,27 +352,8 @@ class AdaptiveSlidingModeController:
         """Thrust vector → collective thrust and attitude reference for ``cascaded``."""
         a = [r[6 + i] - self._k[i] * de_p[i] - self._c1[i] * s_p[i]
              - self._c2[i] * ops.clip(s_p[i] / self._phi[i], -1.0, 1.0) - d[i] for i in range(3)]
-        # Tilt limit: keep the vertical part (≥ 10 % of g), scale the horizontal part.
-        a_z = ops.maximum(a[2] + GRAVITY_MPS2, 0.1 * GRAVITY_MPS2)
-        horizontal = ops.sqrt(a[0] * a[0] + a[1] * a[1])
-        limit = a_z * ops.tan(self._max_tilt)
-        guard = horizontal > limit
-        scale = ops.minimum(1.0, limit / ops.maximum(horizontal, 1e-12))
-        a_x, a_y = a[0] * scale, a[1] * scale
-        norm = ops.sqrt(a_x * a_x + a_y * a_y + a_z * a_z)
-        zx, zy, zz = a_x / norm, a_y / norm, a_z / norm
-        # R_d = [x_d, y_d, z_d]: z_d along the thrust, heading ψ_r (y_d = z_d × heading).
-        ch, sh = ops.cos(r[9]), ops.sin(r[9])
-        yx, yy, yz = -zz * sh, zz * ch, zx * sh - zy * ch
-        yn = ops.sqrt(yx * yx + yy * yy + yz * yz)
-        yx, yy, yz = yx / yn, yy / yn, yz / yn
-        xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
-        # ZYX Euler angles of R_d: φ = atan2(R21, R22), θ = −asin(R20), ψ = atan2(R10, R00).
-        euler_ref = (ops.arctan2(yz, zz), -ops.arcsin(ops.clip(xz, -1.0, 1.0)),
-                     ops.arctan2(xy, xx))
-        w, x, y, z = quat
-        body_z = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
-        u1 = ops.clip(a_x * body_z[0] + a_y * body_z[1] + a_z * body_z[2], 0.0, self._u1_max)
+        f_x, f_y, f_z, guard = limit_tilt(ops, a[0], a[1], a[2], self._max_tilt)
+        u1, euler_ref = attitude_and_thrust(ops, f_x, f_y, f_z, r[9], quat, self._u1_max)
         return u1, euler_ref, guard
 
 

@@ -182,6 +182,8 @@ class AttitudeRateController:
         self.integral = np.zeros((b, 3))
         """Integral term I [rad/s²] (B, 3)."""
         self._last_rate: np.ndarray | None = None
+        self.rate_setpoint = np.zeros((b, 3))
+        """The last body-rate setpoint of :meth:`attitude_to_rate` [rad/s] (B, 3)."""
         self.attitude_invalid = np.zeros(b, dtype=bool)
         """(B,) True where the last :meth:`attitude_to_rate` input was invalid (output zeroed)."""
         self.rate_invalid = np.zeros(b, dtype=bool)
@@ -195,6 +197,7 @@ class AttitudeRateController:
     def reset(self) -> None:
         """Zero the integrators and forget the previous rate (start of a new flight)."""
         self.integral[:] = 0.0
+        self.rate_setpoint[:] = 0.0
         self._last_rate = None
         self.attitude_invalid[:] = False
         self.rate_invalid[:] = False
@@ -222,7 +225,8 @@ class AttitudeRateController:
         rate += r[:, 2, :] * np.where(ok, ff, 0.0)[:, None]  # Rᵀ e_z: world z in body axes
         rate = np.clip(rate, -self._max_rate, self._max_rate)
         self.attitude_invalid = ~ok
-        return np.where(ok[:, None], rate, 0.0)
+        self.rate_setpoint = np.where(ok[:, None], rate, 0.0)
+        return self.rate_setpoint.copy()
 
     def rate_to_torque(self, dt_s: float, angular_velocity_radps: np.ndarray,
                        rate_setpoint_radps: np.ndarray,
