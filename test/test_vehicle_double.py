@@ -478,3 +478,55 @@ def test_parameter_table_covers_every_field_and_checks_cross_fields() -> None:
     with pytest.raises(ParameterError, match=r"mavlink\.autopilot"):
         VEHICLE_DOUBLE_SCHEMA.build({"mavlink.autopilot": "inav"})
     assert VEHICLE_DOUBLE_SCHEMA.build({}) == VehicleDoubleParams()
+
+
+# ------------------------------------------------------------------ the plant node (ROS)
+
+
+@pytest.mark.ros
+def test_plant_node_in_mavlink_mode_holds_until_engaged_then_publishes_odometry(
+        node_launcher, ros_client) -> None:
+    """The plant node with command.source mavlink: no odometry while the double is not
+    engaged; after arming in OFFBOARD the vehicle flies on the double's commands, odometry
+    flows and the diagnostics carry the double's state."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Odometry
+    from ros_harness import CASE3, diagnostic_status, diagnostic_values, sensor_qos
+
+    port = free_udp_port()
+    gcs = Endpoint(port)
+    try:
+        odom = ros_client.subscribe(Odometry, "odom", sensor_qos())
+        diagnostics = ros_client.subscribe(DiagnosticArray, "/diagnostics")
+        plant = node_launcher.start(
+            "plant", "-p", "clock.mode:=wall", "-p", "command.source:=mavlink",
+            "-p", f"mavlink.url:=udpout:127.0.0.1:{port}", "-p", "mavlink.ekf_ready_delay_s:=0.0",
+            "-p", "mavlink.ground_wait_s:=0.3", "-p", "mavlink.offboard_stream_s:=0.5",
+            params_file=CASE3)
+        gcs.wait("HEARTBEAT", 0.0, timeout_s=60.0)
+        gcs.stream(1.0, level_q(math.pi / 2), HOVER_THROTTLE)   # NED yaw 90° = ENU yaw 0
+        assert len(odom) == 0, "odometry while the autopilot is not engaged"
+        assert gcs.command(L.MAV_CMD_DO_SET_MODE, *PX4_OFFBOARD) == L.MAV_RESULT_ACCEPTED
+        assert gcs.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED
+        gcs.stream(1.5, level_q(math.pi / 2), HOVER_THROTTLE)
+        samples = odom.wait_for(20, timeout_s=10.0)
+        assert abs(samples[-1].pose.pose.position.z - 1.0) < 0.2   # case 3 starts at 1 m
+        start = len(diagnostics)
+        gcs.stream(1.2, level_q(math.pi / 2), HOVER_THROTTLE)
+        status = diagnostic_status(diagnostics.wait_for(
+            1, start=start, where=lambda m: diagnostic_status(m, "plant") is not None)[-1],
+            "plant")
+        values = diagnostic_values(status)
+        assert (values["held"], values["mavlink.engaged"], values["mavlink.mode"]) == \
+            ("False", "True", "OFFBOARD"), values
+        assert plant.alive(), plant.describe()
+    finally:
+        gcs.close()
+
+
+@pytest.mark.ros
+def test_plant_node_refuses_mavlink_commands_on_sim_time(node_launcher) -> None:
+    node = node_launcher.start("plant", "-p", "clock.mode:=sim", "-p", "command.source:=mavlink",
+                               params_file=None)
+    assert node.wait(60.0) == 2, node.describe()
+    assert "command.source: mavlink needs clock.mode wall" in node.stderr()

@@ -16,8 +16,19 @@ Clock (``clock.mode``):
   the ``cmd/wrench`` answering it (same stamp) before stepping on — the semantics of the
   headless simulator, so a live flight reproduces the headless one.
 
+Rotor commands (``command.source``):
+
+* ``ros`` — from ``cmd/wrench``;
+* ``mavlink`` — from the MAVLink vehicle double (:mod:`adaptive_smc.mavlink.vehicle_double`,
+  ``mavlink.*`` parameters, ``docs/vehicle-double.md``): a simulated PX4 or ArduCopter that a
+  MAVLink bridge arms, switches to its offboard mode and flies with attitude targets. The
+  vehicle is held at its initial pose (state frozen, no odometry) until the double is engaged;
+  from then on the physics runs on the double's rotor commands and odometry flows, its stamps
+  on the wall clock (this mode requires ``clock.mode`` wall: the autopilot's timers are wall
+  time).
+
 Services: ``~/reset`` (std_srvs/Trigger) starts a new flight from the initial state with the
-next seed.
+next seed (mavlink: held again until the double is engaged).
 """
 
 from __future__ import annotations
@@ -37,8 +48,10 @@ from std_srvs.srv import Trigger
 
 from ..core.plant.simulator import BatchPlant, PlantParams
 from ..core.vehicle import allocate
-from ..params.nodes import PLANT_SCHEMA
-from ..params.schema import ParamSpec
+from ..mavlink.double_params import VehicleDoubleParams
+from ..mavlink.double_runner import DoubleStepper, create_double
+from ..params.schema import ParameterError, ParamSpec
+from ..params.vehicle_double import PLANT_NODE_SCHEMA
 from .conversions import accel_msg, odometry_msg, stamp_ns, time_msg
 from .ros_params import SchemaParameters, declare
 from .runner import run
@@ -56,6 +69,9 @@ EXTRA = {
                                             "publisher)", low=0, high=100)),
     "start.timeout_s": (30.0, ParamSpec("longest such hold (wall time) [s]", low=0.0,
                                         high=600.0)),
+    "command.source": ("ros", ParamSpec("rotor commands from cmd/wrench (ros) or from the "
+                                        "MAVLink vehicle double (mavlink; mavlink.*)",
+                                        choices=("ros", "mavlink"))),
 }
 
 
@@ -68,8 +84,10 @@ class PlantNode(Node):
 
     def __init__(self) -> None:
         super().__init__("plant")
-        self._params = SchemaParameters(self, PLANT_SCHEMA, on_change=self._reconfigure,
+        self._params = SchemaParameters(self, PLANT_NODE_SCHEMA,
+                                        on_change=lambda root: self._reconfigure(root.plant),
                                         extra=frozenset(EXTRA))
+        double_params = self._params.root.mavlink
         extra = {name: declare(self, name, default, spec)
                  for name, (default, spec) in EXTRA.items()}
         self._seed = int(extra["seed"])
@@ -79,6 +97,10 @@ class PlantNode(Node):
         self._lockstep_timeout = float(extra["lockstep_timeout_s"])
         self._start_subscribers = int(extra["start.odom_subscribers"])
         self._start_timeout = float(extra["start.timeout_s"])
+        mavlink = extra["command.source"] == "mavlink"
+        if mavlink and self._sim:
+            raise ParameterError("command.source: mavlink needs clock.mode wall (the autopilot "
+                                 "runs on the wall clock); got clock.mode sim")
         self._lock = threading.Lock()
         self._answered = threading.Condition(self._lock)
         self._last_cmd_stamp = -1
@@ -86,14 +108,16 @@ class PlantNode(Node):
         self._late_ticks = 0
         self._ticks = 0
         self._time_offset_ns = 0
-        self._new_flight(self._params.root)
+        self._new_flight(self.params)
+        self._stepper = self._start_double(double_params) if mavlink else None
 
         self._odom_pub = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
         self._truth_pub = self.create_publisher(AccelStamped, "plant/true_disturbance", 10)
         self._clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=10)) \
             if self._sim else None
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(WrenchStamped, "cmd/wrench", self._on_wrench, 10)
+        if self._stepper is None:
+            self.create_subscription(WrenchStamped, "cmd/wrench", self._on_wrench, 10)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_timer(1.0, self._publish_diagnostics)
         self._running = True
@@ -102,12 +126,27 @@ class PlantNode(Node):
         self.get_logger().info(
             f"plant: {self.params.physics_rate_hz:g} Hz physics, odometry "
             f"{self.params.sensor.rate_hz:g} Hz, clock {'sim' if self._sim else 'wall'}"
-            + (" (lockstep)" if self._lockstep else "") + f", seed {self._seed}")
+            + (" (lockstep)" if self._lockstep else "") + f", seed {self._seed}"
+            + (f", commands from a MAVLink {double_params.autopilot} double on "
+               f"{double_params.url}" if mavlink else ""))
 
     @property
     def params(self) -> PlantParams:
         """The validated plant parameters in force."""
-        return self._params.root
+        return self._params.root.plant
+
+    def _start_double(self, double_params: VehicleDoubleParams) -> DoubleStepper:
+        """The vehicle double flying the true vehicle, its link open and thread running."""
+        try:
+            double = create_double(double_params, self.params)
+        except ValueError as exc:  # the propulsion cannot lift the vehicle; a bad signing key
+            raise ParameterError(str(exc)) from None
+        try:
+            double.start()
+        except OSError as exc:
+            raise ParameterError(f"mavlink.url: cannot open {double_params.url!r} "
+                                 f"({exc})") from None
+        return DoubleStepper(double)
 
     def _new_flight(self, params: PlantParams) -> None:
         self._plant = BatchPlant([params], [self._seed])
@@ -146,6 +185,8 @@ class PlantNode(Node):
             self._time_offset_ns = self._now_ns()
             self._seed += 1
             self._new_flight(self.params)
+            if self._stepper is not None:
+                self._stepper.reset()
         response.success = True
         response.message = f"new flight, seed {self._seed}"
         return response
@@ -173,23 +214,13 @@ class PlantNode(Node):
         while self._running:
             with self._lock:
                 plant = self._plant
-                stamp = None
-                if plant.steps % self._per_sample == 0:
-                    stamp = self._now_ns()
-                    self._pending.append((plant.steps + self._delay_steps, stamp,
-                                          plant.measure(), plant.true_disturbance[0].copy()))
-                published = None
-                while self._pending and self._pending[0][0] <= plant.steps:
-                    _, stamp_pub, odom, truth = self._pending.popleft()
-                    published = stamp_pub
-                    if self._clock_pub is not None:
-                        self._clock_pub.publish(Clock(clock=time_msg(self._now_ns())))
-                    self._odom_pub.publish(odometry_msg(stamp_pub, odom))
-                    self._truth_pub.publish(accel_msg(stamp_pub, truth))
-                if self._lockstep and published is not None:
-                    self._answered.wait_for(lambda s=published: self._last_cmd_stamp >= s,
-                                            timeout=self._lockstep_timeout)
-                plant.step()
+                if self._stepper is None:
+                    self._sense(plant)
+                    plant.step()
+                else:  # held (no odometry, clock stopped) until the double is engaged
+                    if self._stepper.released():
+                        self._sense(plant)
+                    self._stepper.step(plant)
             self._ticks += 1
             if self._sim and self._rtf == 0.0:
                 continue
@@ -200,28 +231,54 @@ class PlantNode(Node):
             elif delay < -dt:
                 self._late_ticks += 1
 
+    def _sense(self, plant: BatchPlant) -> None:
+        """Measure at the odometry rate; publish the samples whose delay has passed (lockstep:
+        then wait for the command answering the last one)."""
+        if plant.steps % self._per_sample == 0:
+            stamp = self._now_ns()
+            self._pending.append((plant.steps + self._delay_steps, stamp,
+                                  plant.measure(), plant.true_disturbance[0].copy()))
+        published = None
+        while self._pending and self._pending[0][0] <= plant.steps:
+            _, stamp_pub, odom, truth = self._pending.popleft()
+            published = stamp_pub
+            if self._clock_pub is not None:
+                self._clock_pub.publish(Clock(clock=time_msg(self._now_ns())))
+            self._odom_pub.publish(odometry_msg(stamp_pub, odom))
+            self._truth_pub.publish(accel_msg(stamp_pub, truth))
+        if self._lockstep and published is not None:
+            self._answered.wait_for(lambda s=published: self._last_cmd_stamp >= s,
+                                    timeout=self._lockstep_timeout)
+
     def _publish_diagnostics(self) -> None:
         status = DiagnosticStatus(name="adaptive_smc: plant", hardware_id="simulation")
         crashed = bool(self._plant.crashed[0])
         late = self._late_ticks / max(self._ticks, 1)
         status.level = DiagnosticStatus.ERROR if crashed else (
             DiagnosticStatus.WARN if late > 0.01 else DiagnosticStatus.OK)
+        held = self._stepper is not None and not self._stepper.flying
         status.message = "crashed" if crashed else ("falling behind real time" if late > 0.01
+                                                    else "held: autopilot not engaged" if held
                                                     else "running")
-        status.values = [KeyValue(key=k, value=v) for k, v in (
-            ("sim_time_s", f"{self._plant.time_s:.3f}"), ("seed", str(self._seed)),
-            ("late_tick_fraction", f"{late:.4f}"), ("ticks", str(self._ticks)),
-            ("rejected_commands", str(self._rejected_cmds)), ("crashed", str(crashed)))]
+        values = {"sim_time_s": f"{self._plant.time_s:.3f}", "seed": str(self._seed),
+                  "late_tick_fraction": f"{late:.4f}", "ticks": str(self._ticks),
+                  "rejected_commands": str(self._rejected_cmds), "crashed": str(crashed)}
+        if self._stepper is not None:
+            values["held"] = str(held)
+            values.update({f"mavlink.{k}": v for k, v in self._stepper.double.status().items()})
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = time_msg(self._now_ns())
         self._diag_pub.publish(msg)
 
     def close(self) -> None:
-        """Stop the physics thread."""
+        """Stop the physics thread (and the vehicle double)."""
         self._running = False
         with self._answered:
             self._answered.notify_all()
         self._thread.join(timeout=2.0)
+        if self._stepper is not None:
+            self._stepper.double.stop()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -2,14 +2,18 @@
 mavlink``; ``docs/vehicle-double.md``).
 
 Leaves of :class:`~adaptive_smc.mavlink.double_params.VehicleDoubleParams`, declared under the
-``mavlink.`` prefix, all read-only (the autopilot's identity, link and timing are fixed for a
+``mavlink.`` prefix (the node declares them with the plant's own, :data:`PLANT_NODE_SCHEMA`),
+all read-only (the autopilot's identity, link and timing are fixed for a
 run; ArduPilot's GUID_OPTIONS and the other onboard parameters change over MAVLink instead).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
+from ..core.plant.simulator import PlantParams
 from ..mavlink.double_params import AUTOPILOTS, VehicleDoubleParams
-from .nodes import NodeSchema
+from .nodes import PLANT_SCHEMA, NodeSchema
 from .schema import ParameterError, ParamSpec
 
 
@@ -63,4 +67,24 @@ def _check(p: VehicleDoubleParams) -> None:
 VEHICLE_DOUBLE_SCHEMA = NodeSchema(
     "plant", VehicleDoubleParams(), {f"mavlink.{k}": v for k, v in DOUBLE_SPECS.items()},
     prefix_map={"mavlink.": ""}, check=_check)
-"""The ``mavlink.*`` table (declared by the plant node next to :data:`.nodes.PLANT_SCHEMA`)."""
+"""The ``mavlink.*`` table alone (docs, tests)."""
+
+
+@dataclass(frozen=True)
+class PlantNodeParams:
+    """Everything the plant node declares from tables: the plant and its vehicle double."""
+
+    plant: PlantParams = field(default_factory=PlantParams)
+    mavlink: VehicleDoubleParams = field(default_factory=VehicleDoubleParams)
+
+
+def _check_node(p: PlantNodeParams) -> None:
+    if PLANT_SCHEMA.check is not None:
+        PLANT_SCHEMA.check(p.plant)
+    _check(p.mavlink)
+
+
+PLANT_NODE_SCHEMA = NodeSchema(
+    "plant", PlantNodeParams(), {**PLANT_SCHEMA.specs, **VEHICLE_DOUBLE_SCHEMA.specs},
+    prefix_map={"mavlink.": "mavlink.", "": "plant."}, check=_check_node)
+"""The plant node's table: :data:`.nodes.PLANT_SCHEMA` plus the ``mavlink.*`` parameters."""
