@@ -41,6 +41,13 @@ DIVERGED_ERROR_M = 5.0
 #: Tolerance on the rotor limits when counting saturated samples [N].
 SATURATION_TOLERANCE_N = 1e-9
 
+#: Fraction of a flight with a clipped rotor beyond which :func:`failure_kind` calls it
+#: ``saturated``: for a fifth of the flight the controller's law is not what the motors do.
+SATURATED_FAILURE_FRACTION = 0.2
+
+#: What :func:`failure_kind` returns, most severe first.
+FAILURE_KINDS: tuple[str, ...] = ("crash-ground", "crash-wall", "diverged", "saturated")
+
 _NAN = float("nan")
 
 
@@ -235,6 +242,28 @@ def flight_failed(record: FlightRecord, max_error_m: float = DIVERGED_ERROR_M) -
         return True
     error = tracking_error(record)
     return bool(error is not None and error.size and np.max(np.abs(error)) > max_error_m)
+
+
+def failure_kind(record: FlightRecord, vehicle: VehicleParams | None = None,
+                 max_saturated_fraction: float = SATURATED_FAILURE_FRACTION) -> str | None:
+    """Why a flight failed, or None: one of :data:`FAILURE_KINDS`, the first that applies.
+
+    * ``crash-ground`` / ``crash-wall``: the simulator's crash flag with its cause
+      (``meta["crash_cause"]``: a rotor hub below the ground or a hard landing; a rotor disc
+      touching the wall). A crash whose state stopped being finite is ``diverged``.
+    * ``diverged``: :func:`flight_failed` for any other reason (no samples, a non-finite
+      position, or an error beyond :data:`DIVERGED_ERROR_M`).
+    * ``saturated``: more than ``max_saturated_fraction`` of the samples need a rotor beyond
+      its limits (:func:`saturation_fraction` with ``vehicle``).
+    """
+    cause = record.meta.get("crash_cause")
+    if record.meta.get("crashed") and cause in ("ground", "wall"):
+        return f"crash-{cause}"
+    if flight_failed(record):
+        return "diverged"
+    if saturation_fraction(record, vehicle) > max_saturated_fraction:
+        return "saturated"
+    return None
 
 
 # --------------------------------------------------------------------------- bundle

@@ -6,6 +6,10 @@
 * :class:`Hover` — constant position and yaw.
 * :class:`Step` — hover, then a step to a second point (a smoothed step: quintic over ``rise_s``).
 * :class:`Lissajous` — a smooth 3-D trajectory ``p_0 + A ∘ sin(ω t + φ)``.
+* :class:`TakeoffLanding` — stand on the ground, climb into a hover in ground effect, descend
+  and touch down (quintic segments).
+* :class:`AlongWall` — a 3-D path along a vertical wall: a figure-eight in the wall's plane
+  while the distance to the wall varies (a Lissajous in wall coordinates).
 
 Every trajectory returns a :class:`ReferenceTrack` with position, velocity and acceleration
 (analytic derivatives: the feed-forward ẍ_r of Eq. (23)) plus yaw and yaw rate.
@@ -34,6 +38,27 @@ def _constant(t: np.ndarray, position: tuple[float, float, float], yaw: float) -
     n = t.shape[0]
     return ReferenceTrack(np.tile(np.asarray(position, dtype=float), (n, 1)), np.zeros((n, 3)),
                           np.zeros((n, 3)), np.full(n, float(yaw)), np.zeros(n))
+
+
+def _quintic(t: np.ndarray, start_s: float, duration_s: float,
+             delta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position, velocity and acceleration increments (n, k) of a move by ``delta`` (k,) that
+    starts at ``start_s`` and lasts ``duration_s`` along ``10τ³ − 15τ⁴ + 6τ⁵`` (zero velocity
+    and acceleration at both ends)."""
+    tau = np.clip((t - start_s) / duration_s, 0.0, 1.0)[:, None]
+    inside = ((t > start_s) & (t < start_s + duration_s))[:, None]
+    position = delta * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+    velocity = inside * delta * (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / duration_s
+    acceleration = inside * delta * (60 * tau - 180 * tau**2 + 120 * tau**3) / duration_s**2
+    return position, velocity, acceleration
+
+
+def _add(track: ReferenceTrack, move: tuple[np.ndarray, np.ndarray, np.ndarray],
+         axes: slice = slice(0, 3)) -> None:
+    """Add a (position, velocity, acceleration) increment to ``track``'s ``axes`` in place."""
+    track.position_m[:, axes] += move[0]
+    track.velocity_mps[:, axes] += move[1]
+    track.acceleration_mps2[:, axes] += move[2]
 
 
 @dataclass(frozen=True)
@@ -92,15 +117,8 @@ class Step:
         """Reference at times ``t_s`` (n,) [s]."""
         t = np.asarray(t_s, dtype=float)
         track = _constant(t, self.start_m, self.yaw_rad)
-        tau = np.clip((t - self.time_s) / self.rise_s, 0.0, 1.0)[:, None]
-        inside = ((t > self.time_s) & (t < self.time_s + self.rise_s))[:, None]
         delta = np.asarray(self.end_m) - np.asarray(self.start_m)
-        # Quintic 10τ³ − 15τ⁴ + 6τ⁵: zero velocity and acceleration at both ends.
-        track.position_m += delta * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
-        track.velocity_mps += (inside * delta * (30 * tau**2 - 60 * tau**3 + 30 * tau**4)
-                               / self.rise_s)
-        track.acceleration_mps2 += (inside * delta * (60 * tau - 180 * tau**2 + 120 * tau**3)
-                                    / self.rise_s**2)
+        _add(track, _quintic(t, self.time_s, self.rise_s, delta))
         return track
 
 
@@ -127,4 +145,103 @@ class Lissajous:
         return track
 
 
-Trajectory = PeriodicDip | Hover | Step | Lissajous
+@dataclass(frozen=True)
+class TakeoffLanding:
+    """Take-off, hover in ground effect, landing with touchdown, at a fixed (x, y).
+
+    ``z_r`` stays at ``ground_z_m`` (the height of the body standing on its gear) until
+    ``start_s``, climbs to ``hover_z_m`` along a quintic of ``climb_s``, holds for ``hover_s``,
+    descends back to ``ground_z_m`` along a quintic of ``descent_s`` and stays there: the
+    reference arrives at the ground with zero velocity, so a vehicle that tracks it touches
+    down gently, and one that lags falls onto its gear.
+
+    Attributes:
+        x_m, y_m: horizontal position [m].
+        ground_z_m: standing height, i.e. the landing-gear height over the ground [m].
+        hover_z_m: hover height [m] (rotor heights of a few radii are in ground effect).
+        start_s, climb_s, hover_s, descent_s: phase durations [s].
+        yaw_rad: heading [rad].
+    """
+
+    x_m: float = 0.0
+    y_m: float = 0.0
+    ground_z_m: float = 0.1
+    hover_z_m: float = 0.3
+    start_s: float = 1.0
+    climb_s: float = 3.0
+    hover_s: float = 6.0
+    descent_s: float = 4.0
+    yaw_rad: float = 0.0
+
+    @property
+    def touchdown_s(self) -> float:
+        """Time the reference reaches the ground again [s]."""
+        return self.start_s + self.climb_s + self.hover_s + self.descent_s
+
+    def sample(self, t_s: np.ndarray) -> ReferenceTrack:
+        """Reference at times ``t_s`` (n,) [s]."""
+        t = np.asarray(t_s, dtype=float)
+        track = _constant(t, (self.x_m, self.y_m, self.ground_z_m), self.yaw_rad)
+        rise = np.array([self.hover_z_m - self.ground_z_m])
+        z = slice(2, 3)
+        _add(track, _quintic(t, self.start_s, self.climb_s, rise), z)
+        _add(track, _quintic(t, self.touchdown_s - self.descent_s, self.descent_s, -rise), z)
+        return track
+
+
+@dataclass(frozen=True)
+class AlongWall:
+    """A 3-D path along a vertical wall, given in the wall's coordinates.
+
+    With the wall plane through ``wall_point_m`` and its horizontal unit normal ``wall_normal``
+    (pointing into the free space, as :class:`~adaptive_smc.core.aerodynamics.wall_effect.
+    WallParams`), the axes are n̂ (away from the wall), t̂ = e_z × n̂ (along it) and e_z, and
+    the reference is the Lissajous :class:`Lissajous` with centre ``(distance_m, 0, height_m)``,
+    amplitudes ``(distance_amplitude_m, along_amplitude_m, height_amplitude_m)`` and
+    frequencies ``(distance_hz, along_hz, height_hz)`` (sine phases 0, 0, π/2) in those axes.
+    With the defaults: a figure-eight in the wall plane, 1 m long, 0.3–0.9 m high (dipping into
+    ground effect), while the distance of the vehicle centre from the wall swings 0.7–0.9 m.
+
+    Attributes:
+        wall_point_m, wall_normal: the wall plane (x, y), world ENU.
+        distance_m, distance_amplitude_m, distance_hz: centre distance from the wall [m, m, Hz].
+        along_amplitude_m, along_hz: excursion along the wall [m, Hz].
+        height_m, height_amplitude_m, height_hz: height [m, m, Hz].
+        yaw_rad: heading [rad].
+    """
+
+    wall_point_m: tuple[float, float] = (0.8, 0.0)
+    wall_normal: tuple[float, float] = (-1.0, 0.0)
+    distance_m: float = 0.8
+    distance_amplitude_m: float = 0.1
+    distance_hz: float = 0.025
+    along_amplitude_m: float = 0.5
+    along_hz: float = 0.05
+    height_m: float = 0.6
+    height_amplitude_m: float = 0.3
+    height_hz: float = 0.1
+    yaw_rad: float = 0.0
+
+    def wall_axes(self) -> np.ndarray:
+        """(3, 3) matrix whose columns are n̂, t̂, e_z in world ENU."""
+        n = np.array([*self.wall_normal, 0.0])
+        n /= np.linalg.norm(n)
+        up = np.array([0.0, 0.0, 1.0])
+        return np.stack([n, np.cross(up, n), up], axis=1)
+
+    def sample(self, t_s: np.ndarray) -> ReferenceTrack:
+        """Reference at times ``t_s`` (n,) [s]."""
+        local = Lissajous(centre_m=(self.distance_m, 0.0, self.height_m),
+                          amplitude_m=(self.distance_amplitude_m, self.along_amplitude_m,
+                                       self.height_amplitude_m),
+                          frequency_hz=(self.distance_hz, self.along_hz, self.height_hz),
+                          phase_rad=(0.0, 0.0, 0.5 * np.pi), yaw_rad=self.yaw_rad).sample(t_s)
+        axes = self.wall_axes()
+        origin = np.array([*self.wall_point_m, 0.0])
+        local.position_m = origin + local.position_m @ axes.T
+        local.velocity_mps = local.velocity_mps @ axes.T
+        local.acceleration_mps2 = local.acceleration_mps2 @ axes.T
+        return local
+
+
+Trajectory = PeriodicDip | Hover | Step | Lissajous | TakeoffLanding | AlongWall

@@ -3,6 +3,7 @@
 Subscribes ``cmd/wrench`` (collective thrust and body moments, allocated to the rotors of the
 *true* vehicle); publishes ``odom`` (sensor-data QoS, Vicon-like, at ``sensor.rate_hz``),
 ``plant/true_disturbance`` (same stamps), ``/clock`` in sim-time mode and ``/diagnostics``.
+Samples lost to the sensor's dropout schedule (``sensor.dropout_*``) are not published.
 Physics: the core's :class:`~adaptive_smc.core.plant.simulator.BatchPlant` (one flight),
 stepped at ``physics_rate_hz`` on its own thread.
 
@@ -46,6 +47,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
+from ..core.plant.sensors import DropoutSchedule
 from ..core.plant.simulator import BatchPlant, PlantParams
 from ..core.vehicle import allocate
 from ..mavlink.double_params import VehicleDoubleParams
@@ -152,6 +154,7 @@ class PlantNode(Node):
         self._plant = BatchPlant([params], [self._seed])
         self._per_sample = round(params.physics_rate_hz / params.sensor.rate_hz)
         self._delay_steps = round(params.sensor.delay_s * params.physics_rate_hz)
+        self._dropouts = DropoutSchedule(params.sensor)
         self._pending: deque = deque()
 
     def _reconfigure(self, params: PlantParams) -> None:
@@ -236,8 +239,10 @@ class PlantNode(Node):
         then wait for the command answering the last one)."""
         if plant.steps % self._per_sample == 0:
             stamp = self._now_ns()
-            self._pending.append((plant.steps + self._delay_steps, stamp,
-                                  plant.measure(), plant.true_disturbance[0].copy()))
+            odom = plant.measure()
+            if not self._dropouts.lost():  # a lost sample is measured, not sent
+                self._pending.append((plant.steps + self._delay_steps, stamp,
+                                      odom, plant.true_disturbance[0].copy()))
         published = None
         while self._pending and self._pending[0][0] <= plant.steps:
             _, stamp_pub, odom, truth = self._pending.popleft()

@@ -92,6 +92,13 @@ PLANT_SPECS: dict[str, ParamSpec] = {
     "gusts.mean_wind_mps": _any("mean wind, world ENU [m/s]", 30.0),
     "gusts.intensity_mps": _nonneg("gust σ per axis [m/s]", 20.0),
     "gusts.correlation_time_s": _pos("gust OU time constant L/V [s]", 1e3),
+    "ground_contact.enabled": ParamSpec("landing gear: stand on the ground instead of crashing"),
+    "ground_contact.gear_height_m": _pos("body origin above the ground when standing [m]", 2.0,
+                                         read_only=True),
+    "ground_contact.max_touchdown_speed_mps": _pos("fastest downward touchdown that is not a "
+                                                   "crash [m/s]", 20.0),
+    "ground_contact.max_touchdown_tilt_rad": _pos("largest tilt at touchdown that is not a "
+                                                  "crash [rad]", math.pi),
     "drag_nspm": _nonneg("linear body drag (d_x, d_y, d_z) [N·s/m]", 10.0),
     "physics_rate_hz": ParamSpec("RK4 integration rate [Hz]", low=500.0, high=20000.0,
                                  read_only=True),
@@ -102,6 +109,11 @@ PLANT_SPECS: dict[str, ParamSpec] = {
     "sensor.gyro_noise_radps": _nonneg("gyro noise σ_ω [rad/s]", 10.0),
     "sensor.delay_s": _nonneg("transport delay, measurement to controller [s]", 1.0,
                               read_only=True),
+    "sensor.dropout_rate_hz": _nonneg("odometry outages per second (Gilbert–Elliott bursts; "
+                                      "0 = none) [1/s]", 100.0, read_only=True),
+    "sensor.dropout_mean_s": _pos("mean odometry outage length [s]", 60.0, read_only=True),
+    "sensor.dropout_seed": ParamSpec("seed of the outage schedule", low=0, high=2**31 - 1,
+                                     read_only=True),
     "initial_position_m": _any("start position, world ENU [m]"),
     "initial_yaw_rad": ParamSpec("start yaw [rad]", low=-math.pi, high=math.pi),
     "constant_force_world_n": _any("constant unknown force, world ENU [N]", 100.0),

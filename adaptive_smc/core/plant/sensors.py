@@ -10,7 +10,12 @@ velocities are calculated", and the on-board IMU supplies the attitude. The mode
   rotated into ``base_link`` for the nav_msgs twist convention;
 * attitude: truth rotated by a small random rotation of σ_att per axis (IMU attitude estimate);
 * angular velocity: gyro = truth + white noise σ_ω;
-* optional transport delay (handled by the simulation loop, see :mod:`adaptive_smc.sim`).
+* optional transport delay (handled by the simulation loop, see :mod:`adaptive_smc.sim`);
+* optional dropouts (:class:`DropoutSchedule`): bursts of odometry samples that never reach the
+  controller, as when the motion-capture system loses the markers or the radio link drops
+  packets. The sample is still taken (the finite-difference velocity of the next delivered
+  sample spans the gap, as Vicon's own would), only its delivery is lost; the controller then
+  runs no step and the rotors hold the last command.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..noise import NormalStream
+from ..noise import NormalStream, stream_rng
 from ..rotations import quat_multiply, quat_to_matrix, small_rotation_quat
 from .rigid_body import OMEGA, POS, QUAT
 
@@ -34,6 +39,11 @@ class SensorParams:
         attitude_noise_rad: σ_att per axis [rad].
         gyro_noise_radps: σ_ω [rad/s].
         delay_s: transport delay from measurement to controller [s].
+        dropout_rate_hz: mean number of outages per second of delivered odometry [1/s]
+            (0: no dropouts); see :class:`DropoutSchedule`.
+        dropout_mean_s: mean length of an outage [s].
+        dropout_seed: seed of the outage schedule (one schedule per parameter set, not per
+            flight: flights that share these parameters lose the same samples).
     """
 
     rate_hz: float = 100.0
@@ -41,6 +51,9 @@ class SensorParams:
     attitude_noise_rad: float = 0.002
     gyro_noise_radps: float = 0.01
     delay_s: float = 0.0
+    dropout_rate_hz: float = 0.0
+    dropout_mean_s: float = 0.1
+    dropout_seed: int = 0
 
 
 @dataclass
@@ -97,3 +110,54 @@ class ViconOdometry:
         omega = state[:, OMEGA] + self._sigma_w * xi[:, 6:9]
         return Odometry(position, q, velocity_body, omega)
 
+
+
+class DropoutSchedule:
+    """Which odometry samples are lost: a two-state (Gilbert–Elliott) burst-loss chain.
+
+    The standard model of bursty packet loss (E. N. Gilbert, "Capacity of a burst-noise
+    channel", Bell Syst. Tech. J. 39(5), 1960; E. O. Elliott, "Estimates of error rates for
+    codes on burst-noise channels", Bell Syst. Tech. J. 42(5), 1963), advanced once per
+    odometry period Δt = 1/``rate_hz``: from *delivered* an outage starts with probability
+    ``1 − exp(−λ Δt)`` (outages arrive as a Poisson process of rate λ = ``dropout_rate_hz``
+    while the link is up); from *lost* the link recovers with probability ``min(1, Δt/L)``,
+    so outage lengths are geometric with mean L = ``dropout_mean_s`` (at least one sample).
+    The long-run fraction of lost samples is ``p_lose / (p_lose + p_recover)`` ≈ λL/(1 + λL)
+    (:attr:`lost_fraction`). The chain starts delivered, so the first sample always arrives.
+
+    The schedule depends only on the sensor parameters (its own seeded stream,
+    ``dropout_seed``), so every flight with the same parameters — and the live plant node
+    with them — loses the same samples.
+
+    Args:
+        params: the sensor model; dropouts are off when ``dropout_rate_hz`` is 0.
+    """
+
+    _CHUNK = 512
+
+    def __init__(self, params: SensorParams) -> None:
+        dt_s = 1.0 / params.rate_hz
+        self.enabled = params.dropout_rate_hz > 0.0
+        self._p_lose = -np.expm1(-params.dropout_rate_hz * dt_s)
+        self._p_recover = min(1.0, dt_s / params.dropout_mean_s) if self.enabled else 1.0
+        self._rng = stream_rng(params.dropout_seed, "odometry-dropout")
+        self._uniform = np.empty(0)
+        self._next = 0
+        self._lost = False
+
+    @property
+    def lost_fraction(self) -> float:
+        """Stationary fraction of lost samples, ``p_lose / (p_lose + p_recover)``."""
+        return self._p_lose / (self._p_lose + self._p_recover)
+
+    def lost(self) -> bool:
+        """Whether the next odometry sample is lost (call once per odometry period)."""
+        if not self.enabled:
+            return False
+        if self._next >= self._uniform.size:
+            self._uniform = self._rng.random(self._CHUNK)
+            self._next = 0
+        now, u = self._lost, self._uniform[self._next]
+        self._next += 1
+        self._lost = bool(u >= self._p_recover) if now else bool(u < self._p_lose)
+        return now

@@ -7,8 +7,10 @@ a fixed physics step; all arrays carry the flight index first. Per step it
    wall suction, linear rotor drag against the (gusty) wind, turbulence force and moment — and
    holds them over the step (see :mod:`.rigid_body`);
 2. integrates the rigid body and motors with RK4;
-3. flags flights that hit the ground or the wall (their state is then frozen: a crash ends the
-   flight, and the metrics report it).
+3. resolves ground contact when the vehicle has landing gear (:mod:`.ground_contact`:
+   standing on the ground, or a hard landing);
+4. flags flights that hit the ground or the wall (their state is then frozen: a crash ends the
+   flight, and the metrics report it) and records why (:data:`CRASH_CAUSES`).
 
 Linear drag: ``F_d = −R D Rᵀ (v − v_wind)`` with D = diag(d_x, d_y, d_z) [N·s/m], the rotor-drag
 model of M. Faessler, A. Franchi, D. Scaramuzza, "Differential flatness of quadrotor dynamics
@@ -39,6 +41,7 @@ from ..aerodynamics.wall_effect import (
 )
 from ..rotations import quat_to_matrix
 from ..vehicle import VehicleParams
+from .ground_contact import GroundContactParams, resolve_ground_contact
 from .rigid_body import (
     OMEGA,
     POS,
@@ -51,6 +54,10 @@ from .rigid_body import (
 )
 from .sensors import Odometry, SensorParams, ViconOdometry
 
+CRASH_CAUSES = ("ground", "wall", "non-finite")
+"""Why a flight crashed: a rotor hub below the ground plane or a hard landing on the gear; a
+rotor disc touching the wall; a state that stopped being finite (the simulation diverged)."""
+
 
 @dataclass(frozen=True)
 class PlantParams:
@@ -59,6 +66,7 @@ class PlantParams:
     Attributes:
         vehicle: the true vehicle (may differ from the controller's model).
         ground_effect, wall, turbulence, gusts: environment models.
+        ground_contact: landing gear (off: any ground contact is a crash).
         drag_nspm: body-frame linear drag coefficients (d_x, d_y, d_z) [N·s/m].
         physics_rate_hz: RK4 rate [Hz] (≥ 500 by the brief; equal across a batch).
         sensor: odometry model.
@@ -74,6 +82,7 @@ class PlantParams:
     wall: WallParams = field(default_factory=WallParams)
     turbulence: TurbulenceParams = field(default_factory=TurbulenceParams)
     gusts: GustParams = field(default_factory=GustParams)
+    ground_contact: GroundContactParams = field(default_factory=GroundContactParams)
     drag_nspm: tuple[float, float, float] = (0.1, 0.1, 0.05)
     physics_rate_hz: float = 500.0
     sensor: SensorParams = field(default_factory=SensorParams)
@@ -135,6 +144,11 @@ class BatchPlant:
         self._gusts = OrnsteinUhlenbeck(seeds, "gusts", 3,
                                         _column([g.correlation_time_s for g in gusts]), self.dt_s)
         self._drag = _column([p.drag_nspm for p in params])
+        contact = [p.ground_contact for p in params]
+        self._gear_on = _column([c.enabled for c in contact], bool)
+        self._gear_height = _column([c.gear_height_m for c in contact])
+        self._touchdown_speed = _column([c.max_touchdown_speed_mps for c in contact])
+        self._touchdown_tilt = _column([c.max_touchdown_tilt_rad for c in contact])
         self._const_force = _column([p.constant_force_world_n for p in params])
         self._const_torque = _column([p.constant_torque_body_nm for p in params])
         self._sensor = ViconOdometry([p.sensor for p in params], seeds)
@@ -142,6 +156,10 @@ class BatchPlant:
                                  _column([p.initial_yaw_rad for p in params]))
         self.rotor_command_n = self.state[:, ROTOR].copy()
         self.crashed = np.zeros(len(params), dtype=bool)
+        self.crash_cause = np.full(len(params), "", dtype=object)
+        """(B,) one of :data:`CRASH_CAUSES` for a crashed flight, "" otherwise."""
+        self.standing = np.zeros(len(params), dtype=bool)
+        """(B,) the vehicle stands on its landing gear (after the last step)."""
         self.steps = 0
         self.true_disturbance = np.zeros((len(params), 6))
         self._environment = self._evaluate_environment()
@@ -202,16 +220,23 @@ class BatchPlant:
         y_next = rk4_step(self.vehicle, self.state, self.dt_s, self.rotor_command_n,
                           gain, accel, angular_accel)
         self.state = np.where(self.crashed[:, None], self.state, y_next)
+        contact = resolve_ground_contact(self.state, self._ground_height,
+                                         self._gear_on & ~self.crashed, self._gear_height,
+                                         self._touchdown_speed, self._touchdown_tilt)
+        self.state, self.standing = contact.state, contact.standing
         self.steps += 1
         self._turbulence.step()
         self._gusts.step()
         self._environment = self._evaluate_environment()
-        hit = (np.any(self._rotor_height < 0.0, axis=1)
-               | (self._wall_on & np.any(self._rotor_distance
-                                         < self.vehicle.rotor_radius_m, axis=1))
-               | ~np.all(np.isfinite(self.state), axis=1))
+        causes = (np.any(self._rotor_height < 0.0, axis=1) | contact.hard_landing,
+                  self._wall_on & np.any(self._rotor_distance < self.vehicle.rotor_radius_m,
+                                         axis=1),
+                  ~np.all(np.isfinite(self.state), axis=1))
+        hit = causes[0] | causes[1] | causes[2]
         newly = hit & ~self.crashed
         if np.any(newly):
+            for name, flagged in zip(CRASH_CAUSES, causes):
+                self.crash_cause[newly & flagged] = name  # the last listed cause wins
             self.crashed |= newly
             self.state[newly, VEL] = 0.0
             self.state[newly, OMEGA] = 0.0
