@@ -21,11 +21,12 @@ VENV_ENV = env -u PYTHONPATH -u LD_LIBRARY_PATH -u RMW_IMPLEMENTATION \
 	-u _ROS_WHEELS_BOOTSTRAP_COMPLETE -u ROS_STATIC_PEERS \
 	AMENT_PREFIX_PATH=$(VENV_ABS) PATH=$(VENV_ABS)/bin:$$PATH
 
-.PHONY: help bootstrap experiment results test lint bench clean distclean
+.PHONY: help bootstrap experiment results compare test lint bench clean distclean
 
 help:
 	@echo "make experiment   run the paper's experiment: $(FLIGHTS) flights per case -> $(OUT)"
-	@echo "make results      both formulations -> docs/results.md and docs/figures/"
+	@echo "make results      both formulations + controller comparison -> docs/results.md, docs/figures/"
+	@echo "make compare      controller comparison only ($(FLIGHTS) flights per cell) -> docs/results.md"
 	@echo "make test         ruff check + the whole pytest suite"
 	@echo "make lint         ruff check only"
 	@echo "make bench        run every benchmarks/*.py"
@@ -42,6 +43,9 @@ experiment: bootstrap
 
 results: bootstrap
 	@$(VENV_ENV) $(PY) scripts/make_results.py --flights $(FLIGHTS)
+
+compare: bootstrap
+	@$(VENV_ENV) $(PY) scripts/make_results.py --part compare --flights $(FLIGHTS)
 
 # ROS_DOMAIN_ID is derived from the recipe shell's pid (1..100) and discovery is kept on
 # this host, so two test runs at once (or a real robot on the LAN) never see each other.

@@ -4,6 +4,8 @@
 [--formulation paper|cascaded]`` runs every case × N flights headless and writes
 ``DIR/summary.json``, ``DIR/figures/*.png`` and one rosbag2 per flight under ``DIR/bags/``.
 ``adaptive-smc analyze BAG... --out DIR`` computes the same metrics and figures from bags.
+``adaptive-smc compare [--flights N] [--out DIR]`` flies every controller on every scenario and
+writes ``DIR/compare.json``, ``DIR/compare.md`` and ``DIR/figures/compare.png``.
 ``adaptive-smc params`` prints every node parameter with its unit and range.
 
 Bad input ends the command with one line naming the argument or field and what is allowed,
@@ -178,6 +180,33 @@ def cmd_fly(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Fly every controller × scenario × N flights and write the comparison table."""
+    from .analysis.comparison import format_comparison
+    from .sim.compare import RESULT_FILE, CompareSettings, compare
+    from .sim.experiment import OutputError
+
+    prog = "adaptive-smc compare"
+    settings = CompareSettings(flights=args.flights, seed=args.seed,
+                               duration_scale=args.duration_scale, jobs=args.jobs,
+                               **{k: tuple(dict.fromkeys(v)) for k, v in
+                                  (("controllers", args.controllers),
+                                   ("scenarios", args.scenarios)) if v})
+    out = Path(args.out)
+    print(f"{prog}: {len(settings.controllers)} controller(s) × {len(settings.scenarios)} "
+          f"scenario(s) × {settings.flights} flight(s), {settings.jobs} process(es) -> {out}",
+          file=sys.stderr)
+    try:
+        doc = compare(settings, out, progress=_Progress())
+    except OutputError as exc:
+        return _fail(prog, str(exc))
+    print(format_comparison(doc["results"]))
+    print(f"simulated {doc['sim_time_s']:.0f} s of flight in {doc['wall_time_s']:.1f} s wall "
+          f"time; table in {out}/compare.md, figure in {out}/figures/compare.png, "
+          f"results in {out}/{RESULT_FILE}")
+    return 0
+
+
 def cmd_params(args: argparse.Namespace) -> int:
     """Print the parameter tables (``--markdown`` for docs/parameters.md)."""
     from .params.docs import parameter_tables
@@ -191,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="adaptive-smc", description=__doc__.split("\n\n")[0],
                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
-                                metavar="{experiment,analyze,fly,bag-recover,params}")
+                                metavar="{experiment,analyze,compare,fly,bag-recover,params}")
 
     exp = sub.add_parser(
         "experiment", help="run every case × N flights headless (the paper's experiment)",
@@ -221,6 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
     ana.add_argument("--out", required=True, metavar="DIR", help="output directory")
     ana.set_defaults(func=cmd_analyze)
 
+    _add_compare_parser(sub)
+
     fly = sub.add_parser(
         "fly", help="fly one case live: plant, controller, recorder as ROS 2 processes",
         description="Start the plant, controller and recorder nodes as separate processes "
@@ -249,6 +280,46 @@ def build_parser() -> argparse.ArgumentParser:
     par.add_argument("--markdown", action="store_true", help="Markdown tables")
     par.set_defaults(func=cmd_params)
     return parser
+
+
+def _add_compare_parser(sub) -> None:
+    from .sim.controllers import controllers
+    from .sim.scenarios import scenarios
+
+    names = {"controllers": controllers(), "scenarios": scenarios()}
+    epilog = "\n\n".join(
+        f"{kind}:\n" + "\n".join(f"  {name:20s} {entry.description}"
+                                   for name, entry in table.items())
+        for kind, table in names.items())
+    com = sub.add_parser(
+        "compare", help="compare controllers over scenarios (table + figure)",
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=epilog,
+        description="Fly every controller on every scenario N times (headless, batched, "
+                    "flight i seeded S+i for every cell), print the table and write "
+                    "DIR/compare.md, DIR/figures/compare.png and DIR/compare.json (last). "
+                    "Error and effort columns average the flights that did not fail; "
+                    "failures are counted by kind (crash-ground, crash-wall, diverged, "
+                    "saturated).")
+    com.add_argument("--flights", type=_int_in(1, 1000, "flights per cell"), default=12,
+                     metavar="N", help="flights per controller and scenario (default 12)")
+    com.add_argument("--out", default="results/compare", metavar="DIR",
+                     help="output directory (default results/compare)")
+    com.add_argument("--seed", type=_int_in(0, 2**30, "(flight i uses S+i)"), default=0,
+                     metavar="S", help="base seed (default 0); warm-start training flights "
+                                       "use the seeds after the evaluation ones")
+    com.add_argument("--jobs", type=_int_in(1, 64, "processes"), default=2, metavar="J",
+                     help="worker processes (default 2: both cores of the reference machine)")
+    com.add_argument("--controllers", nargs="+", choices=tuple(names["controllers"]),
+                     metavar="NAME", help="controllers to fly, in table order (default: all; "
+                                          "see below)")
+    com.add_argument("--scenarios", nargs="+", choices=tuple(names["scenarios"]),
+                     metavar="NAME", help="scenarios to fly, in table order (default: all; "
+                                          "see below)")
+    com.add_argument("--duration-scale", type=_number_in(float, 0.001, 10.0, "× duration"),
+                     default=1.0, metavar="F",
+                     help="multiply every scenario's duration (default 1; < 1 cuts flights "
+                          "short for a quick look, references are not compressed)")
+    com.set_defaults(func=cmd_compare)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

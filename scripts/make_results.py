@@ -1,9 +1,12 @@
-"""Regenerate docs/results.md and docs/figures/: the paper's experiment in both formulations.
+"""Regenerate docs/results.md and docs/figures/: the paper's experiment, the comparison.
 
-Run by ``make results`` (``.venv/bin/python scripts/make_results.py``). Flies the three shipped
-cases × 12 flights with ``--formulation paper`` and ``cascaded`` (the same as
-``adaptive-smc experiment --flights 12 --formulation F --out results/F``), then writes the
-tables, the acceptance checks of the experiment and the disturbance-tracking numbers.
+Run by ``make results`` (``.venv/bin/python scripts/make_results.py``, both parts) and
+``make compare`` (``--part compare``). Part ``paper`` flies the three shipped cases × 12 flights
+with ``--formulation paper`` and ``cascaded`` (the same as ``adaptive-smc experiment --flights 12
+--formulation F --out results/F``), then writes the tables, the acceptance checks of the
+experiment and the disturbance-tracking numbers. Part ``compare`` runs ``adaptive-smc compare
+--flights 12 --out results/compare`` and writes the "Controller comparison" section with its
+checks. A part that is not rerun keeps its text from the existing docs/results.md.
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ import math
 import shutil
 import sys
 from pathlib import Path
+
+from compare_section import COMPARE_HEADING, compare_section
 
 from adaptive_smc.analysis.summary import format_markdown_table, reduction_vs
 from adaptive_smc.params.case_file import load_case
@@ -61,17 +66,14 @@ def _disturbance_table(summaries: dict[str, dict]) -> list[str]:
     return lines
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--flights", type=int, default=12)
-    parser.add_argument("--out", type=Path, default=ROOT / "results")
-    args = parser.parse_args()
+def _paper_part(flights: int, out_root: Path) -> str:
+    """Fly the paper's experiment in both formulations; the paper part of docs/results.md."""
     cases = [load_case(p) for p in paper_case_files()]
     summaries = {}
     for formulation in ("paper", "cascaded"):
-        out = args.out / formulation
+        out = out_root / formulation
         print(f"make_results: {formulation} formulation -> {out}", file=sys.stderr)
-        result = run_experiment([c.with_formulation(formulation) for c in cases], args.flights,
+        result = run_experiment([c.with_formulation(formulation) for c in cases], flights,
                                 out, seed=0)
         summaries[formulation] = result.summary
         figures = ROOT / "docs" / "figures" / formulation
@@ -80,7 +82,7 @@ def main() -> int:
 
     doc = ["# Results: the paper's experiment in simulation", "",
            "Regenerate with `make results` (≈ 1–2 min). Each formulation is the same as "
-           f"`adaptive-smc experiment --flights {args.flights} --formulation F --out results/F`"
+           f"`adaptive-smc experiment --flights {flights} --formulation F --out results/F`"
            " on the three shipped cases (`config/case*.yaml`), seeds 0…11 (flight *i* of every "
            "case uses seed *i*). Error 1-norm = mean |e| over the 80 s flight (paper Fig. 9), "
            "averaged over the flights; *red.* = reduction against case 2 (wall, non-adaptive).",
@@ -103,7 +105,30 @@ def main() -> int:
             *_disturbance_table(summaries), "",
             "Figures of cases 1 and 2 (tracking per axis, like the paper's Figs. 5–6) are in "
             "`docs/figures/<formulation>/`.", ""]
-    (ROOT / "docs" / "results.md").write_text("\n".join(doc), encoding="utf-8")
+    return "\n".join(doc)
+
+
+def _existing_parts(path: Path) -> tuple[str, str]:
+    """(paper part, comparison part) of the current docs/results.md ("" where missing)."""
+    text = path.read_text(encoding="utf-8") if path.exists() else ""
+    head, found, tail = text.partition(COMPARE_HEADING)
+    return head.rstrip("\n") + "\n", (found + tail) if found else ""
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--flights", type=int, default=12)
+    parser.add_argument("--out", type=Path, default=ROOT / "results")
+    parser.add_argument("--part", choices=("all", "paper", "compare"), default="all",
+                        help="what to regenerate (the rest of docs/results.md is kept)")
+    args = parser.parse_args()
+    results = ROOT / "docs" / "results.md"
+    paper, comparison = _existing_parts(results)
+    if args.part in ("all", "paper"):
+        paper = _paper_part(args.flights, args.out)
+    if args.part in ("all", "compare"):
+        comparison = compare_section(args.flights, args.out / "compare", ROOT / "docs")
+    results.write_text(paper + ("\n" + comparison if comparison else ""), encoding="utf-8")
     print("make_results: wrote docs/results.md", file=sys.stderr)
     return 0
 

@@ -48,7 +48,7 @@ def _read_serially(bags: Sequence[Path], progress: Progress | None) -> list[Flig
     return records
 
 
-def _pool_context() -> multiprocessing.context.BaseContext:
+def pool_context() -> multiprocessing.context.BaseContext:
     """How to start the reader processes.
 
     ``fork`` when the platform has it and this process runs a single thread: no start-up
@@ -63,7 +63,7 @@ def _pool_context() -> multiprocessing.context.BaseContext:
 
 def _read_in_pool(bags: Sequence[Path], progress: Progress | None,
                   workers: int) -> list[FlightRecord]:
-    context = _pool_context()
+    context = pool_context()
     records: list[FlightRecord | None] = [None] * len(bags)
     with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
         futures = {pool.submit(read_flight_bag, str(bag)): i for i, bag in enumerate(bags)}

@@ -62,7 +62,7 @@ _DISTURBANCE_SYMBOLS = {"x": "x", "y": "y", "z": "z", "roll": r"\phi", "pitch": 
 
 
 @contextmanager
-def _styled() -> Iterator[None]:
+def styled() -> Iterator[None]:
     """The house style for every figure of this module."""
     with mpl.rc_context(_STYLE):
         yield
@@ -84,7 +84,7 @@ def _label_axis(ax: Axes, ylabel: str, xlabel: str | None = None) -> None:
     ax.margins(x=0.0)
 
 
-def _save(figure: Figure, path: str | Path) -> Path:
+def save_png(figure: Figure, path: str | Path) -> Path:
     """Write ``figure`` as PNG at :data:`DPI` (parents created) and return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -168,7 +168,7 @@ def plot_tracking(records: Sequence[FlightRecord], path: str | Path) -> Path:
     if not records:
         raise ValueError("plot_tracking: no records")
     first = records[0]
-    with _styled():
+    with styled():
         figure, axes = _new_figure(3, 1, (7.0, 6.0))
         for column, ax in enumerate(axes[:, 0]):
             _tracking_axis(ax, records, column)
@@ -182,7 +182,7 @@ def plot_tracking(records: Sequence[FlightRecord], path: str | Path) -> Path:
                                   label=f"other flights ({len(records) - 1})"))
         _bottom_legend(figure, handles, ncols=len(handles))
         _title(figure, "Position tracking", first.case, first.formulation)
-        return _save(figure, path)
+        return save_png(figure, path)
 
 
 # --------------------------------------------------------------------------- Fig. 8
@@ -239,7 +239,7 @@ def plot_disturbance(record: FlightRecord, path: str | Path) -> Path:
     flatten the plot. Returns ``path``.
     """
     stats = disturbance_tracking(record)
-    with _styled():
+    with styled():
         figure, axes = _new_figure(3, 2, (10.0, 7.0))
         for column, component in enumerate(DISTURBANCE_COMPONENTS):
             row, side = column % 3, column // 3
@@ -250,7 +250,7 @@ def plot_disturbance(record: FlightRecord, path: str | Path) -> Path:
                         "time [s]" if row == 2 else None)
         _bottom_legend(figure, _disturbance_handles(), ncols=3)
         _title(figure, "Disturbance estimate vs truth", record.name, record.formulation)
-        return _save(figure, path)
+        return save_png(figure, path)
 
 
 # --------------------------------------------------------------------------- Fig. 9
@@ -317,7 +317,7 @@ def plot_error_norms(summary: dict, path: str | Path) -> Path:
     (drawn at the top edge when far off scale). Returns ``path``.
     """
     cases = summary["cases"]
-    with _styled():
+    with styled():
         figure, axes = _new_figure(3, 1, (7.0, 6.5))
         for row, axis in enumerate(AXES):
             _norm_axis(axes[row, 0], summary, axis)
@@ -331,7 +331,7 @@ def plot_error_norms(summary: dict, path: str | Path) -> Path:
         _bottom_legend(figure, handles, ncols=min(len(handles), 3))
         figure.suptitle("Absolute error 1-norm per flight (mean |p − p_r|, cf. paper Fig. 9)",
                         fontsize=10, fontweight="bold")
-        return _save(figure, path)
+        return save_png(figure, path)
 
 
 # --------------------------------------------------------------------------- all

@@ -29,6 +29,7 @@ from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
+from adaptive_smc.analysis.tables import markdown_table, text_table
 from adaptive_smc.core.metrics import (
     AXES,
     DISTURBANCE_COMPONENTS,
@@ -195,25 +196,13 @@ def format_table(summary: dict, baseline: str | None = None) -> str:
     """Fixed-width text table, one row per case: formulation, flights, mean 1-norm x/y/z [m]
     (4 decimals), failed flights. With ``baseline`` (a case name), also the reduction of each
     axis' mean 1-norm against it (:func:`reduction_vs`)."""
-    header, rows = _table_rows(summary, baseline)
-    widths = [max(len(cell) for cell in column) for column in zip(header, *rows)]
-
-    def line(cells: list[str]) -> str:
-        first = [cells[0].ljust(widths[0]), cells[1].ljust(widths[1])]
-        rest = [cell.rjust(width) for cell, width in zip(cells[2:], widths[2:])]
-        return "  ".join(first + rest).rstrip()
-
-    rule = "-" * len(line(header))
-    lines = [line(header), rule, *(line(row) for row in rows)]
+    lines = text_table(*_table_rows(summary, baseline))
     note = _baseline_note(baseline)
     return "\n".join(lines + ([note] if note else [])) + "\n"
 
 
 def format_markdown_table(summary: dict, baseline: str | None = None) -> str:
     """The :func:`format_table` table as a GitHub-flavoured Markdown table (for the docs)."""
-    header, rows = _table_rows(summary, baseline)
-    align = [":---", ":---"] + ["---:"] * (len(header) - 2)
-    lines = ["| " + " | ".join(cell.replace("|", r"\|") for cell in cells) + " |"
-             for cells in (header, align, *rows)]
+    lines = markdown_table(*_table_rows(summary, baseline))
     note = _baseline_note(baseline)
     return "\n".join(lines + ([f"\n{note}"] if note else [])) + "\n"

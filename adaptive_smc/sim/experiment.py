@@ -54,8 +54,10 @@ def _batch_key(spec: FlightSpec, duration_s: float) -> tuple:
             c.formulation, c.rbf, c.vehicle, duration_s)
 
 
-def prepare_output(out_dir: Path, subdirs: tuple[str, ...] = ("bags", "figures")) -> None:
-    """Create ``out_dir`` and fresh ``subdirs``, check it is writable, drop stale results.
+def prepare_output(out_dir: Path, subdirs: tuple[str, ...] = ("bags", "figures"),
+                   result_file: str = "summary.json") -> None:
+    """Create ``out_dir`` and fresh ``subdirs``, check it is writable, drop a stale
+    ``result_file`` (the file whose presence says a run completed).
 
     Raises:
         OutputError: naming the path and why.
@@ -68,7 +70,7 @@ def prepare_output(out_dir: Path, subdirs: tuple[str, ...] = ("bags", "figures")
     except OSError as exc:
         raise OutputError(f"--out {out_dir}: not a writable directory ({exc.strerror or exc})") \
             from None
-    stale = out_dir / "summary.json"
+    stale = out_dir / result_file
     if stale.exists():
         stale.unlink()  # a half-finished new run must not look complete
     for sub in subdirs:
