@@ -156,7 +156,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_fly(args: argparse.Namespace) -> int:
-    """Fly one case live: plant, controller and recorder as ROS processes, then analyze."""
+    """Fly one case live: plant, controller and recorder (and, via MAVLink, the bridge) as ROS
+    processes, then analyze."""
     from .analysis.summary import format_table
     from .live.fly import fly_case
     from .sim.experiment import OutputError, prepare_output
@@ -166,10 +167,15 @@ def cmd_fly(args: argparse.Namespace) -> int:
     duration = args.duration if args.duration is not None else case.duration_s
     out = Path(args.out) if args.out else Path("flights") / time.strftime(
         f"{case.name}_%Y%m%d-%H%M%S")
+    mode = args.mode or ("realtime" if args.via_mavlink else "lockstep")
+    if args.via_mavlink and mode != "realtime":
+        return _fail(prog, f"--via-mavlink flies on the wall clock: --mode must be realtime, "
+                           f"not {mode}")
     try:
         prepare_output(out, subdirs=("figures",))
-        summary = fly_case(case, duration, out, mode=args.mode, seed=args.seed,
-                           formulation=args.formulation, progress=_Progress())
+        summary = fly_case(case, duration, out, mode=mode, seed=args.seed,
+                           formulation=args.formulation, progress=_Progress(),
+                           via_mavlink=args.via_mavlink)
     except OutputError as exc:
         return _fail(prog, str(exc))
     except RuntimeError as exc:
@@ -262,9 +268,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help="flight length [s] (default: the case's experiment.duration_s)")
     fly.add_argument("--out", metavar="DIR", help="output directory "
                      "(default flights/<case>_<time>)")
-    fly.add_argument("--mode", choices=("lockstep", "fast", "realtime"), default="lockstep",
+    fly.add_argument("--mode", choices=("lockstep", "fast", "realtime"), default=None,
                      help="lockstep: sim time, plant waits for each command, real-time pace "
-                          "(default); fast: the same, unpaced; realtime: wall clock")
+                          "(default); fast: the same, unpaced; realtime: wall clock (the "
+                          "default and the only choice with --via-mavlink)")
+    fly.add_argument("--via-mavlink", choices=("px4", "ardupilot"), default=None,
+                     metavar="AUTOPILOT",
+                     help="px4 or ardupilot: the plant acts as that autopilot over MAVLink "
+                          "(UDP on 127.0.0.1) and the mavlink_bridge node flies it; the flight "
+                          "starts when the bridge has armed it in offboard (docs/mavlink.md)")
     fly.add_argument("--seed", type=_int_in(0, 2**31 - 1, "seed"), default=0, metavar="S",
                      help="plant seed (default 0: the headless experiment's flight 0)")
     fly.add_argument("--formulation", choices=("paper", "cascaded"),

@@ -9,6 +9,15 @@ and a fresh ``ROS_DOMAIN_ID`` unless the caller set one). Clock modes:
 * ``fast``: the same, unpaced (as fast as the loop goes);
 * ``realtime``: wall-clock plant, no lockstep — what a real vehicle sees (latency included).
 
+``via_mavlink`` (``px4`` or ``ardupilot``; realtime only): the plant becomes a simulated
+autopilot of that kind speaking MAVLink on a free UDP port of 127.0.0.1 and a fourth process,
+the ``mavlink_bridge``, carries the controller's commands to it — the chain plant → odom →
+controller → bridge → MAVLink → plant. ``config/mavlink/double_<autopilot>.yaml`` is layered
+over the case file for the plant and the bridge (the bridge engages by itself: PX4 stream →
+OFFBOARD → arm; ArduPilot GUID_OPTIONS → GUIDED_NOGPS → arm, retried until the simulated EKF
+is ready). The flight — and its duration — starts when the vehicle is engaged and odometry
+begins.
+
 After the flight the nodes are stopped with SIGINT (recorder last) and ``analyze`` reads the bag.
 """
 
@@ -18,6 +27,7 @@ import json
 import os
 import random
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -26,8 +36,10 @@ from pathlib import Path
 
 from ..bag.topics import INFO_TOPIC, RECORDED_TOPICS
 from ..params.case_file import FlightCase
+from ..resources import config_dir
 
 MODES = ("lockstep", "fast", "realtime")
+AUTOPILOTS = ("px4", "ardupilot")
 FLIGHT_TOPICS = (*RECORDED_TOPICS, INFO_TOPIC)
 STOP_MARGIN_S = 0.2
 """Flown past the requested duration so the bag surely covers it (messages in flight)."""
@@ -35,15 +47,24 @@ STOP_MARGIN_S = 0.2
 
 @dataclass
 class FlightProcesses:
-    """The node processes of one live flight."""
+    """The node processes of one live flight (``bridge`` only when flown via MAVLink)."""
 
     plant: subprocess.Popen
     controller: subprocess.Popen
     recorder: subprocess.Popen
+    bridge: subprocess.Popen | None = None
+
+    def named(self) -> list[tuple[str, subprocess.Popen]]:
+        """Stop order: plant (no new data), controller, bridge, recorder (writes the last
+        messages)."""
+        out = [("plant", self.plant), ("controller", self.controller)]
+        if self.bridge is not None:
+            out.append(("mavlink_bridge", self.bridge))
+        return [*out, ("recorder", self.recorder)]
 
     def all(self) -> list[subprocess.Popen]:
-        """Stop order: plant (no new data), controller, recorder (writes the last messages)."""
-        return [self.plant, self.controller, self.recorder]
+        """The processes in stop order."""
+        return [proc for _, proc in self.named()]
 
 
 def ros_environment(base: dict[str, str] | None = None) -> dict[str, str]:
@@ -61,15 +82,30 @@ def _node(module: str, args: list[str], env: dict[str, str], log: Path) -> subpr
                              *args], env=env, stdout=handle, stderr=subprocess.STDOUT)
 
 
+def free_udp_port() -> int:
+    """A UDP port of 127.0.0.1 free right now (for the MAVLink link of one flight)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 def start_nodes(case: FlightCase, bag: Path, mode: str, seed: int, env: dict[str, str],
-                logs: Path, formulation: str | None = None) -> FlightProcesses:
-    """Start plant, controller and recorder with the case file as ``--params-file``."""
+                logs: Path, formulation: str | None = None,
+                via_mavlink: str | None = None) -> FlightProcesses:
+    """Start plant, controller and recorder with the case file as ``--params-file`` (and the
+    MAVLink bridge, with the vehicle-double overlay, when ``via_mavlink``)."""
     if case.path is None:
         raise ValueError("fly: the case must come from a file (it is the nodes' params file)")
     params = ["--params-file", str(case.path)]
+    overlay: list[str] = []
+    port = 0
+    if via_mavlink is not None:
+        overlay = ["--params-file", str(mavlink_overlay(via_mavlink))]
+        port = free_udp_port()
     sim = mode in ("lockstep", "fast")
     clock = ["-p", "use_sim_time:=true"] if sim else []
-    plant_args = [*params, "-p", f"seed:={seed}", "-p", f"clock.mode:={'sim' if sim else 'wall'}",
+    plant_args = [*params, *overlay, "-p", f"seed:={seed}",
+                  "-p", f"clock.mode:={'sim' if sim else 'wall'}",
                   "-p", f"lockstep:={'true' if sim else 'false'}",
                   "-p", f"clock.real_time_factor:={0.0 if mode == 'fast' else 1.0}",
                   "-p", "start.odom_subscribers:=2"]  # controller and recorder
@@ -81,14 +117,27 @@ def start_nodes(case: FlightCase, bag: Path, mode: str, seed: int, env: dict[str
     logs.mkdir(parents=True, exist_ok=True)
     recorder = _node("recorder", recorder_args, env, logs / "recorder.log")
     controller = _node("controller", controller_args, env, logs / "controller.log")
+    bridge = None
+    if via_mavlink is not None:
+        plant_args += ["-p", f"mavlink.url:=udpout:127.0.0.1:{port}"]
+        bridge = _node("mavlink_bridge", [*overlay, "-p",
+                                          f"connection.url:=udpin:127.0.0.1:{port}"],
+                       env, logs / "mavlink_bridge.log")
     plant = _node("plant", plant_args, env, logs / "plant.log")
-    return FlightProcesses(plant=plant, controller=controller, recorder=recorder)
+    return FlightProcesses(plant=plant, controller=controller, recorder=recorder, bridge=bridge)
+
+
+def mavlink_overlay(autopilot: str) -> Path:
+    """``config/mavlink/double_<autopilot>.yaml`` (installed or in the checkout)."""
+    if autopilot not in AUTOPILOTS:
+        raise ValueError(f"via_mavlink must be one of {', '.join(AUTOPILOTS)}, got {autopilot!r}")
+    return config_dir() / "mavlink" / f"double_{autopilot}.yaml"
 
 
 def stop_nodes(nodes: FlightProcesses, timeout_s: float = 10.0) -> dict[str, int]:
     """SIGINT each node in order, wait for it; SIGKILL what does not end. Exit codes by node."""
     codes = {}
-    for name, proc in zip(("plant", "controller", "recorder"), nodes.all()):
+    for name, proc in nodes.named():
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
         try:
@@ -100,21 +149,26 @@ def stop_nodes(nodes: FlightProcesses, timeout_s: float = 10.0) -> dict[str, int
     return codes
 
 
-def flight_info(case: FlightCase, seed: int, mode: str, formulation: str) -> str:
+def flight_info(case: FlightCase, seed: int, mode: str, formulation: str,
+                via_mavlink: str | None = None) -> str:
     """JSON of the bag's flight-info message (name, case, formulation, seed, metadata)."""
+    meta = {"mode": mode, "source": "adaptive-smc fly"}
+    if via_mavlink is not None:
+        meta["via_mavlink"] = via_mavlink
     return json.dumps({"name": f"{case.name}/live", "case": case.name,
-                       "formulation": formulation, "seed": seed,
-                       "meta": {"mode": mode, "source": "adaptive-smc fly"}})
+                       "formulation": formulation, "seed": seed, "meta": meta})
 
 
 def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
                     env: dict[str, str], sim: bool, progress=None) -> float:
-    """Publish the flight info, follow ``/clock`` (or the wall clock) until ``duration_s``.
+    """Publish the flight info, follow ``/clock`` (or, on the wall clock, the time since the
+    first ``odom`` sample) until ``duration_s``.
 
     Returns the flown (simulated) time [s]. Raises RuntimeError if a node dies early.
     """
     import rclpy
-    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
 
@@ -128,6 +182,9 @@ def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
         node.create_subscription(Clock, "/clock",
                                  lambda m: sim_now.__setitem__(0, m.clock.sec
                                                                + m.clock.nanosec * 1e-9), 10)
+        first_odom: list[float] = []
+        node.create_subscription(Odometry, "odom", lambda _m: first_odom or first_odom.append(
+            time.monotonic()), qos_profile_sensor_data)
         start = time.monotonic()
         next_info = start
         wall_limit = 3.0 * duration_s + 60.0
@@ -138,7 +195,10 @@ def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
             if time.monotonic() >= next_info:  # repeated: the recorder may join late
                 pub.publish(String(data=info))
                 next_info += 1.0
-            flown = sim_now[0] if sim else time.monotonic() - start
+            if sim:
+                flown = sim_now[0]
+            elif first_odom:
+                flown = time.monotonic() - first_odom[0]
             dead = [p for p in nodes.all() if p.poll() is not None]
             if dead:
                 raise RuntimeError("a node exited during the flight (see the logs)")
@@ -154,20 +214,26 @@ def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
 
 
 def fly_case(case: FlightCase, duration_s: float, out: Path, mode: str = "lockstep",
-             seed: int = 0, formulation: str | None = None, progress=None) -> dict:
+             seed: int = 0, formulation: str | None = None, progress=None,
+             via_mavlink: str | None = None) -> dict:
     """Fly ``case`` live, record ``out/bag``, analyse it into ``out/`` and return the summary.
 
     Raises:
+        ValueError: ``via_mavlink`` with a mode other than ``realtime``.
         RuntimeError: a node failed (its log is in ``out/logs``).
     """
     from ..analysis.analyze import analyze
 
+    if via_mavlink is not None and mode != "realtime":
+        raise ValueError(f"--via-mavlink flies on the wall clock (the autopilot's timers are "
+                         f"wall time): use --mode realtime, not {mode}")
     env = ros_environment()
     bag = out / "bag"
-    nodes = start_nodes(case, bag, mode, seed, env, out / "logs", formulation)
+    nodes = start_nodes(case, bag, mode, seed, env, out / "logs", formulation, via_mavlink)
     used = formulation or case.controller.formulation
+    info = flight_info(case, seed, mode, used, via_mavlink)
     try:
-        wait_for_flight(duration_s, flight_info(case, seed, mode, used), nodes, env,
+        wait_for_flight(duration_s, info, nodes, env,
                         sim=mode != "realtime", progress=progress)
     finally:
         codes = stop_nodes(nodes)
