@@ -9,6 +9,7 @@ are tested directly.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import socket
@@ -530,3 +531,15 @@ def test_plant_node_refuses_mavlink_commands_on_sim_time(node_launcher) -> None:
                                params_file=None)
     assert node.wait(60.0) == 2, node.describe()
     assert "command.source: mavlink needs clock.mode wall" in node.stderr()
+
+
+def test_signed_link_answers_signed_commands_only() -> None:
+    key = "vehicle double test passphrase"
+    with double("px4", signing_key=key) as (runner, gcs):
+        t0 = time.monotonic()
+        gcs.mav.command_long_send(1, 1, L.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+        time.sleep(0.3)
+        assert gcs.since(t0, "COMMAND_ACK") == [] and not runner.double.armed
+        assert int(runner.double.status()["link_signature_rejected"]) >= 1
+        gcs.conn.setup_signing(hashlib.sha256(key.encode()).digest(), sign_outgoing=True)
+        assert gcs.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED

@@ -85,6 +85,7 @@ class Rules:
     """What differs between the two autopilots, beyond the profile's numbers.
 
     Attributes:
+        boot_mode: the mode after boot.
         offboard_modes: the modes that fly SET_ATTITUDE_TARGET.
         needs_position: modes refused without a position estimate.
         landing_modes: modes flown as a vertical descent at ``land_speed_mps``.
@@ -93,8 +94,11 @@ class Rules:
         arm_refused, mode_refused, interval_refused: MAV_RESULT of those refusals.
         set_mode_ack_command: ``command`` of the COMMAND_ACK answering a SET_MODE message.
         not_ready_texts: STATUSTEXTs of an arming refused before the estimator is ready.
+        mocap_needs_origin: mocap is used only after SET_GPS_GLOBAL_ORIGIN (ArduPilot's EKF
+            without GPS).
     """
 
+    boot_mode: str
     offboard_modes: frozenset[str]
     needs_position: frozenset[str]
     landing_modes: frozenset[str]
@@ -104,26 +108,29 @@ class Rules:
     interval_refused: int
     set_mode_ack_command: int
     not_ready_texts: tuple[str, ...]
+    mocap_needs_origin: bool
 
 
 RULES = {
     "ardupilot": Rules(
-        offboard_modes=frozenset({"GUIDED", "GUIDED_NOGPS"}),
+        boot_mode="STABILIZE", offboard_modes=frozenset({"GUIDED", "GUIDED_NOGPS"}),
         needs_position=frozenset({"GUIDED", "LOITER", "AUTO", "RTL", "CIRCLE", "POSHOLD",
                                   "BRAKE"}),
         landing_modes=frozenset({"LAND"}), land_speed_mps=0.5,
         arm_refused=RESULT_FAILED, mode_refused=RESULT_FAILED, interval_refused=RESULT_DENIED,
         set_mode_ack_command=MSG_ID_SET_MODE,
-        not_ready_texts=("PreArm: EKF attitude is bad", "PreArm: Need Alt Estimate")),
+        not_ready_texts=("PreArm: EKF attitude is bad", "PreArm: Need Alt Estimate"),
+        mocap_needs_origin=True),
     "px4": Rules(
-        offboard_modes=frozenset({"OFFBOARD"}),
+        boot_mode="POSCTL", offboard_modes=frozenset({"OFFBOARD"}),
         needs_position=frozenset({"POSCTL", "AUTO.LOITER", "AUTO.MISSION", "AUTO.RTL",
                                   "AUTO.TAKEOFF"}),
         landing_modes=frozenset({"AUTO.LAND"}), land_speed_mps=0.7,
         arm_refused=RESULT_TEMPORARILY_REJECTED, mode_refused=RESULT_TEMPORARILY_REJECTED,
         interval_refused=RESULT_FAILED, set_mode_ack_command=CMD_DO_SET_MODE,
         not_ready_texts=("Preflight Fail: height estimate not valid",
-                         "Arming denied: resolve system health failures first")),
+                         "Arming denied: resolve system health failures first"),
+        mocap_needs_origin=False),
 }
 
 
@@ -162,6 +169,7 @@ class SimulatedAutopilot:
         self.profile = profile
         self.params = params
         self.rules = RULES[profile.name]
+        self._mode_names = {number: name for name, number in profile.modes.items()}
         self.onboard = OnboardParameters.for_autopilot(params)
         self.counters = SetpointCounters()
         self.mocap_ignored = 0
@@ -176,7 +184,7 @@ class SimulatedAutopilot:
         self._outbox: list = []
         self._boot_s = clock()
         self._state: np.ndarray | None = None
-        self.mode = "STABILIZE" if profile.name == "ardupilot" else "POSCTL"
+        self.mode = self.rules.boot_mode
         self.armed = False
         self.lifted = False
         """Took off since arming (the vehicle left the ground)."""
@@ -236,7 +244,7 @@ class SimulatedAutopilot:
         """Armed, in the offboard mode (OFFBOARD / GUIDED / GUIDED_NOGPS) and taken off after
         the ground wait: the offboard controller has the vehicle."""
         with self._lock:
-            return self.armed and self.lifted and self._in_offboard()
+            return self._engaged()
 
     def rotor_command(self, state: np.ndarray, dt_s: float) -> np.ndarray:
         """Rotor thrusts (4,) [N] for the true ``state`` (17,) (ENU/FLU), physics step ``dt_s``.
@@ -259,7 +267,7 @@ class SimulatedAutopilot:
             c, link = self.counters, self._link.counters
             return {
                 "autopilot": self.profile.name, "mode": self.mode, "armed": str(self.armed),
-                "engaged": str(self.armed and self.lifted and self._in_offboard()),
+                "engaged": str(self._engaged()),
                 "failsafe": self.failsafe or "none",
                 "estimator_ready": str(self._ekf_ready(self._clock())),
                 "position_source": str(self._has_position(self._clock())),
@@ -273,6 +281,9 @@ class SimulatedAutopilot:
 
     def _in_offboard(self) -> bool:
         return self.mode in self.rules.offboard_modes
+
+    def _engaged(self) -> bool:
+        return self.armed and self.lifted and self._in_offboard()
 
     def _ekf_ready(self, now: float) -> bool:
         return now - self._boot_s >= self.params.ekf_ready_delay_s
@@ -432,8 +443,7 @@ class SimulatedAutopilot:
         return RESULT_ACCEPTED
 
     def _mode_named(self, custom_mode: int) -> str | None:
-        name = self.profile.mode_name(custom_mode)
-        return None if name.startswith("custom ") else name
+        return self._mode_names.get(custom_mode)
 
     def _request_mode(self, base_mode: int, param2: float, param3: float, now: float) -> int:
         """MAV_CMD_DO_SET_MODE semantics: param1 flags, param2 (and PX4 param3) the mode."""
@@ -502,7 +512,7 @@ class SimulatedAutopilot:
             self.counters.rejected += 1
 
     def _mocap(self, now: float) -> None:
-        if self.profile.name == "ardupilot" and self._origin is None:
+        if self.rules.mocap_needs_origin and self._origin is None:
             self.mocap_ignored += 1
             return
         self._mocap_at_s = now
