@@ -9,7 +9,7 @@ import yaml
 
 from adaptive_smc.mavlink.bridge_config import BridgeConfig
 from adaptive_smc.params.bridge import BRIDGE_SCHEMA
-from adaptive_smc.params.nodes import CONTROLLER_SCHEMA, NodeSchema
+from adaptive_smc.params.nodes import CONTROLLER_SCHEMA, PLANT_SCHEMA, NodeSchema
 from adaptive_smc.params.schema import (
     ParameterError,
     coerce,
@@ -17,10 +17,12 @@ from adaptive_smc.params.schema import (
     flatten_mapping,
     missing_specs,
 )
+from adaptive_smc.params.vehicle_double import VEHICLE_DOUBLE_SCHEMA
 
 MAVLINK_CONFIG = sorted((Path(__file__).resolve().parents[1] / "config" / "mavlink")
                         .glob("*.yaml"))
-SCHEMAS: dict[str, NodeSchema] = {"mavlink_bridge": BRIDGE_SCHEMA, "controller": CONTROLLER_SCHEMA}
+SCHEMAS: dict[str, NodeSchema] = {"mavlink_bridge": BRIDGE_SCHEMA, "controller": CONTROLLER_SCHEMA,
+                                  "plant": PLANT_SCHEMA}
 
 
 def test_every_leaf_has_a_spec_and_every_default_its_own_range() -> None:
@@ -34,13 +36,13 @@ def test_every_leaf_has_a_spec_and_every_default_its_own_range() -> None:
 
 
 def _node_extras(section: str) -> set[str]:
-    """The node's own parameters outside its schema (the controller's odom_timeout_s …)."""
-    if section != "controller":
+    """The node's own parameters outside its schemas (the controller's odom_timeout_s …)."""
+    if section == "mavlink_bridge":
         return set()
     pytest.importorskip("rclpy")
-    from adaptive_smc.nodes.controller import EXTRA
+    from adaptive_smc.nodes import controller, plant
 
-    return set(EXTRA)
+    return set((controller if section == "controller" else plant).EXTRA)
 
 
 @pytest.mark.parametrize("path", MAVLINK_CONFIG, ids=[p.name for p in MAVLINK_CONFIG])
@@ -49,11 +51,12 @@ def test_shipped_mavlink_files_are_valid_for_every_node_they_configure(path: Pat
     assert doc, path
     for section, body in doc.items():
         values = flatten_mapping(body["ros__parameters"])
-        schema = SCHEMAS.get(section)
-        if schema is None:
-            continue  # the plant's MAVLink-vehicle sections are checked by its own tests
+        schema = SCHEMAS[section]
         known, unknown = schema.split_known(values)
         schema.build(known, context=str(path))
+        if section == "plant":  # the vehicle double's table is the plant's second one
+            known, unknown = VEHICLE_DOUBLE_SCHEMA.split_known({k: values[k] for k in unknown})
+            VEHICLE_DOUBLE_SCHEMA.build(known, context=str(path))
         assert set(unknown) <= _node_extras(section), f"{path.name}: {section} {unknown}"
         if section == "mavlink_bridge":
             config = BRIDGE_SCHEMA.build(values)

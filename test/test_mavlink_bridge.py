@@ -377,3 +377,24 @@ def test_fuzzed_bytes_are_counted_and_the_link_survives(pair):
     t = time.monotonic()
     _command(bridge, 77, 0.0, 8.0)
     assert _last_setpoint_after(vehicle, t).thrust > 0.0
+
+
+@pytest.mark.parametrize("pair", [{"config": {"setpoint": SetpointParams(mode="body_rate")}}],
+                         indirect=True)
+def test_body_rate_mode_sends_all_three_rates_from_the_attitude_error(pair):
+    bridge, vehicle = pair
+    _command(bridge, 1, math.pi / 2, 8.0)  # no ATTITUDE yet: refused and counted
+    assert bridge.status().counters.commands_rejected == 1
+    vehicle.send("attitude", 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # level, facing north (NED 0)
+    time.sleep(0.2)
+    roll = 0.1  # the reference: roll right-wing-down 0.1 rad (FLU), facing north
+    q = (math.cos(math.pi / 4) * math.cos(roll / 2), math.cos(math.pi / 4) * math.sin(roll / 2),
+         math.sin(math.pi / 4) * math.sin(roll / 2), math.sin(math.pi / 4) * math.cos(roll / 2))
+    t = time.monotonic()
+    bridge.submit_attitude(2, q)
+    bridge.submit_thrust(2, 8.0)
+    sp = _last_setpoint_after(vehicle, t)
+    assert sp.type_mask == 128  # ATTITUDE_IGNORE only: the three rates are used together
+    assert sp.body_roll_rate == pytest.approx(6.5 * roll, rel=0.05)  # FLU x = FRD x
+    assert abs(sp.body_pitch_rate) < 1e-3 and abs(sp.body_yaw_rate) < 1e-3
+    assert sp.q == pytest.approx([1.0, 0.0, 0.0, 0.0])  # a unit quaternion even when ignored
