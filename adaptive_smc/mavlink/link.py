@@ -157,6 +157,16 @@ class _SignatureCheck:
         return True
 
 
+def _drop_tcp_client(conn) -> None:
+    """A ``tcpin:`` connection whose client sent EOF: close it and listen again (pymavlink's
+    ``mavtcpin`` only does so on a socket error, not on an orderly close)."""
+    with contextlib.suppress(OSError):
+        conn.port.close()
+    conn.port = None
+    conn.fd = conn.listen.fileno()
+    _drop_partial_frame(conn.mav)
+
+
 def _drop_partial_frame(mav) -> None:
     """Empty pymavlink's parser buffer. A datagram carries whole frames, so bytes left at its
     end are garbage; kept, they would swallow the start of the next datagram's good frame (the
@@ -273,11 +283,17 @@ class MavlinkLink:
             raise ConnectionError("link descriptor closed") from None
         if not ready:
             return []
+        server = self.url.startswith("tcpin:")
+        accepting = server and conn.port is None  # readable listen socket: a client arrives
         try:
             data = conn.recv(65535)
         except OSError as exc:
             raise ConnectionError(f"receive failed: {exc}") from None
         if not data:
+            if server:  # a server outlives its clients: listen again after an EOF
+                if not accepting:
+                    _drop_tcp_client(conn)
+                return []
             if self.is_stream:
                 raise ConnectionError("peer closed the connection")
             return []

@@ -1,0 +1,43 @@
+"""The MAVLink link on its own: TCP server clients coming and going (regression)."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import pytest
+from mavlink_endpoint import free_tcp_port
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil
+
+from adaptive_smc.mavlink.link import MavlinkLink
+
+pytestmark = pytest.mark.mavlink
+
+
+def _receive_for(link: MavlinkLink, seconds: float) -> list:
+    out, deadline = [], time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        out += link.receive(0.05)
+    return out
+
+
+def test_tcp_server_link_accepts_clients_one_after_another():
+    """The first receive after a client connected used to raise "peer closed the connection"
+    (the accept reads no data), and an orderly client close left the server deaf."""
+    port = free_tcp_port()
+    server = MavlinkLink(f"tcpin:127.0.0.1:{port}", 1, 1)
+    server.open()
+    try:
+        for client_id in (7, 8):
+            client = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=client_id,
+                                                source_component=191)
+            time.sleep(0.1)
+            client.mav.heartbeat_send(18, 8, 0, 0, 4)
+            got = _receive_for(server, 0.5)
+            assert [m.get_srcSystem() for m in got if m.get_type() == "HEARTBEAT"] == [client_id]
+            client.close()
+            assert _receive_for(server, 0.3) == []  # the EOF: back to listening, no exception
+    finally:
+        server.close()
