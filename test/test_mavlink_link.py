@@ -1,4 +1,4 @@
-"""The MAVLink link on its own: TCP server clients coming and going (regression)."""
+"""The MAVLink link on its own (TCP server clients coming and going) and the autopilot tables."""
 
 from __future__ import annotations
 
@@ -41,3 +41,11 @@ def test_tcp_server_link_accepts_clients_one_after_another():
             assert _receive_for(server, 0.3) == []  # the EOF: back to listening, no exception
     finally:
         server.close()
+
+
+def test_ardupilot_flies_attitude_targets_in_guided_and_guided_nogps_px4_only_in_offboard():
+    from adaptive_smc.mavlink.autopilot import ARDUPILOT, PX4
+
+    assert ARDUPILOT.in_offboard(4) and ARDUPILOT.in_offboard(20)  # GUIDED, GUIDED_NOGPS
+    assert not ARDUPILOT.in_offboard(0) and ARDUPILOT.offboard_mode == "GUIDED_NOGPS"
+    assert PX4.in_offboard(6 << 16) and not PX4.in_offboard(4 << 16 | 3 << 24)  # AUTO.LOITER

@@ -30,6 +30,7 @@ from adaptive_smc.mavlink.double_params import VehicleDoubleParams, thrust_model
 from adaptive_smc.mavlink.double_runner import DoubleRunner
 from adaptive_smc.mavlink.double_setpoint import read_ardupilot, read_px4
 from adaptive_smc.mavlink.double_telemetry import TelemetrySchedule
+from adaptive_smc.params.case_file import load_case
 from adaptive_smc.params.schema import ParameterError, coerce, missing_specs
 from adaptive_smc.params.vehicle_double import VEHICLE_DOUBLE_SCHEMA
 
@@ -511,7 +512,11 @@ def test_plant_node_in_mavlink_mode_holds_until_engaged_then_publishes_odometry(
         assert gcs.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED
         gcs.stream(1.5, level_q(math.pi / 2), HOVER_THROTTLE)
         samples = odom.wait_for(20, timeout_s=10.0)
-        assert abs(samples[-1].pose.pose.position.z - 1.0) < 0.2   # case 3 starts at 1 m
+        # released from the held start (z 0.25 m): open-loop hover throttle, so ground effect
+        # lifts it slowly; it flies (neither fell nor shot away) on the double's commands
+        start_z = load_case(CASE3).plant.initial_position_m[2]
+        assert abs(samples[0].pose.pose.position.z - start_z) < 0.05
+        assert 0.1 < samples[-1].pose.pose.position.z < 2.0
         start = len(diagnostics)
         gcs.stream(1.2, level_q(math.pi / 2), HOVER_THROTTLE)
         status = diagnostic_status(diagnostics.wait_for(

@@ -49,7 +49,9 @@ class AutopilotProfile:
     Attributes:
         name: ``px4`` or ``ardupilot``.
         mav_autopilot: its ``MAV_AUTOPILOT`` value in HEARTBEAT.
-        offboard_mode: the mode name attitude targets are flown in.
+        offboard_mode: the mode the bridge requests to fly attitude targets.
+        attitude_modes: every mode in which the autopilot flies SET_ATTITUDE_TARGET (ArduCopter
+            flies them in GUIDED too, PX4 only in OFFBOARD).
         modes: mode name → ``custom_mode`` as the HEARTBEAT reports it.
         set_mode_params: mode name → (param1, param2, param3) of ``MAV_CMD_DO_SET_MODE``.
     """
@@ -57,6 +59,7 @@ class AutopilotProfile:
     name: str
     mav_autopilot: int
     offboard_mode: str
+    attitude_modes: frozenset[str]
     modes: dict[str, int] = field(default_factory=dict)
     set_mode_params: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
@@ -76,18 +79,20 @@ class AutopilotProfile:
                              f"{', '.join(self.modes)}") from None
 
     def in_offboard(self, custom_mode: int) -> bool:
-        """Whether a HEARTBEAT's ``custom_mode`` is this autopilot's offboard mode."""
-        return custom_mode == self.modes[self.offboard_mode]
+        """Whether a HEARTBEAT's ``custom_mode`` is one that flies attitude targets."""
+        return any(custom_mode == self.modes[name] for name in self.attitude_modes)
 
 
 PX4 = AutopilotProfile(
     name="px4", mav_autopilot=MAV_AUTOPILOT_PX4, offboard_mode="OFFBOARD",
+    attitude_modes=frozenset({"OFFBOARD"}),
     modes={name: _px4_custom_mode(*mm) for name, mm in _PX4_MODES.items()},
     set_mode_params={name: (float(MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(main), float(sub))
                      for name, (main, sub) in _PX4_MODES.items()})
 
 ARDUPILOT = AutopilotProfile(
     name="ardupilot", mav_autopilot=MAV_AUTOPILOT_ARDUPILOTMEGA, offboard_mode="GUIDED_NOGPS",
+    attitude_modes=frozenset({"GUIDED", "GUIDED_NOGPS"}),
     modes=dict(_COPTER_MODES),
     set_mode_params={name: (float(MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(number), 0.0)
                      for name, number in _COPTER_MODES.items()})

@@ -44,8 +44,10 @@ from ..core.rotations import quat_to_euler_zyx
 from ..core.vehicle import VehicleParams
 from . import double_telemetry as tm
 from .autopilot import (
+    ARDUPILOT,
     MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
     MAV_MODE_FLAG_SAFETY_ARMED,
+    PX4,
     AutopilotProfile,
 )
 from .double_flight import OnboardController
@@ -113,7 +115,7 @@ class Rules:
 
 RULES = {
     "ardupilot": Rules(
-        boot_mode="STABILIZE", offboard_modes=frozenset({"GUIDED", "GUIDED_NOGPS"}),
+        boot_mode="STABILIZE", offboard_modes=ARDUPILOT.attitude_modes,
         needs_position=frozenset({"GUIDED", "LOITER", "AUTO", "RTL", "CIRCLE", "POSHOLD",
                                   "BRAKE"}),
         landing_modes=frozenset({"LAND"}), land_speed_mps=0.5,
@@ -122,7 +124,7 @@ RULES = {
         not_ready_texts=("PreArm: EKF attitude is bad", "PreArm: Need Alt Estimate"),
         mocap_needs_origin=True),
     "px4": Rules(
-        boot_mode="POSCTL", offboard_modes=frozenset({"OFFBOARD"}),
+        boot_mode="POSCTL", offboard_modes=PX4.attitude_modes,
         needs_position=frozenset({"POSCTL", "AUTO.LOITER", "AUTO.MISSION", "AUTO.RTL",
                                   "AUTO.TAKEOFF"}),
         landing_modes=frozenset({"AUTO.LAND"}), land_speed_mps=0.7,
