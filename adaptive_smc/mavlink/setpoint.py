@@ -118,49 +118,36 @@ class CommandPairer:
     """
 
     def __init__(self) -> None:
-        self._attitude: tuple[int, tuple] | None = None
-        self._thrust: tuple[int, float] | None = None
+        self._waiting: dict[str, tuple[int, object]] = {}  # "attitude" / "thrust" → (stamp, value)
         self._last_pair_ns = -1
         self.unpaired = 0
         self.late = 0
 
     def add_attitude(self, stamp_ns: int, q_wxyz: tuple) -> PairedCommand | None:
         """Offer an attitude reference; the pair if its thrust is already here."""
-        if self._stale(stamp_ns):
-            return None
-        if self._attitude is not None:
-            self.unpaired += 1
-        self._attitude = (stamp_ns, tuple(q_wxyz))
-        return self._match()
+        return self._add("attitude", stamp_ns, tuple(q_wxyz))
 
     def add_thrust(self, stamp_ns: int, thrust_n: float) -> PairedCommand | None:
         """Offer a collective thrust; the pair if its attitude is already here."""
-        if self._stale(stamp_ns):
-            return None
-        if self._thrust is not None:
-            self.unpaired += 1
-        self._thrust = (stamp_ns, float(thrust_n))
-        return self._match()
+        return self._add("thrust", stamp_ns, float(thrust_n))
 
-    def _stale(self, stamp_ns: int) -> bool:
+    def _add(self, kind: str, stamp_ns: int, value: object) -> PairedCommand | None:
         if stamp_ns <= self._last_pair_ns:
             self.late += 1
-            return True
-        return False
+            return None
+        if kind in self._waiting:
+            self.unpaired += 1
+        self._waiting[kind] = (stamp_ns, value)
+        return self._match()
 
     def _match(self) -> PairedCommand | None:
-        if self._attitude is None or self._thrust is None:
+        attitude, thrust = self._waiting.get("attitude"), self._waiting.get("thrust")
+        if attitude is None or thrust is None:
             return None
-        if self._attitude[0] != self._thrust[0]:
-            older = self._attitude if self._attitude[0] < self._thrust[0] else self._thrust
-            if older is self._attitude:
-                self._attitude = None
-            else:
-                self._thrust = None
+        if attitude[0] != thrust[0]:  # the older one's partner will never come
+            del self._waiting["attitude" if attitude[0] < thrust[0] else "thrust"]
             self.unpaired += 1
             return None
-        stamp = self._attitude[0]
-        pair = PairedCommand(stamp, self._attitude[1], self._thrust[1])
-        self._attitude = self._thrust = None
-        self._last_pair_ns = stamp
-        return pair
+        self._waiting.clear()
+        self._last_pair_ns = attitude[0]
+        return PairedCommand(attitude[0], attitude[1], thrust[1])
