@@ -14,12 +14,15 @@ from pathlib import Path
 
 from adaptive_smc.analysis.comparison import failures_text, format_comparison
 from adaptive_smc.sim.compare import FIGURE_FILE, CompareSettings, compare
-from adaptive_smc.sim.controllers import TRAINING_FLIGHTS
-from adaptive_smc.sim.scenarios import MASS_FACTORS
+from adaptive_smc.sim.controllers import TRAINING_FLIGHTS, controllers
+from adaptive_smc.sim.scenarios import DROPOUTS, MASS_FACTORS, longest_outage_s, scenarios
 
 COMPARE_HEADING = "## Controller comparison"
 CANDIDATE, BASELINE = "asmc-cascaded", "pid"
 NOMINAL = "wall-dip"
+ACCEPTANCE_GROUPS = ("paper", "wall")
+"""Near-wall scenarios of these groups (nominal vehicle and sensing) make the acceptance check;
+the other near-wall scenarios (mass error, dropouts, latency) are reported beside it."""
 
 
 class _Progress:
@@ -54,12 +57,13 @@ def _beats(ours: float | None, theirs: float | None, ours_failed: int,
     return ours < theirs and ours_failed <= theirs_failed
 
 
-def _wall_checks(doc: dict) -> tuple[list[str], int, int]:
-    """One row per near-wall scenario (candidate vs baseline in z and lateral), the number of
-    scenarios where the candidate beats the baseline in both, and the number of scenarios."""
+def _wall_checks(doc: dict, acceptance: bool) -> tuple[list[str], int, int]:
+    """One row per near-wall scenario in (or, with ``acceptance`` False, outside) the acceptance
+    groups: candidate vs baseline in z and lateral; the number of scenarios where the candidate
+    beats the baseline in both, and the number of scenarios."""
     rows, wins, total = [], 0, 0
     for scenario, info in doc["scenarios"].items():
-        if not info["near_wall"]:
+        if not info["near_wall"] or (info["group"] in ACCEPTANCE_GROUPS) != acceptance:
             continue
         ours, theirs = doc["results"][scenario][CANDIDATE], doc["results"][scenario][BASELINE]
         z_ok = _beats(ours["error_1norm"]["z"], theirs["error_1norm"]["z"], ours["failures"],
@@ -88,9 +92,91 @@ def _mass_rows(doc: dict) -> list[str]:
 
 
 def _failure_rows(doc: dict) -> list[str]:
-    return [f"| {scenario} | {controller} | {failures_text(cell)} |"
-            for scenario, by_controller in doc["results"].items()
-            for controller, cell in by_controller.items() if cell["failures"]]
+    rows = []
+    for scenario, by_controller in doc["results"].items():
+        for controller, cell in by_controller.items():
+            if not cell["failures"]:
+                continue
+            saturated = cell["saturated_error_1norm"]
+            note = ("" if saturated["x"] is None else "the saturated flights flew to the end: "
+                    "1-norm x / y / z " + " / ".join(_mm(saturated[a]) for a in "xyz") + " mm")
+            rows.append(f"| {scenario} | {controller} | {failures_text(cell)} | {note} |")
+    return rows
+
+
+def _relative_change(doc: dict, ours: str, theirs: str) -> list[float]:
+    """Per scenario where both succeeded, 3-D RMS error of ``ours`` / ``theirs`` − 1."""
+    out = []
+    for by_controller in doc["results"].values():
+        a, b = by_controller[ours]["error_rms_m"], by_controller[theirs]["error_rms_m"]
+        if a is not None and b is not None:
+            out.append(a / b - 1.0)
+    return out
+
+
+def _growth(doc: dict, controller: str) -> str:
+    """"×a / ×b": z 1-norm with the mass errors over the nominal one."""
+    nominal = doc["results"][NOMINAL][controller]["error_1norm"]["z"]
+    ratios = [doc["results"][f"mass-{f:.1f}"][controller]["error_1norm"]["z"]
+              for f in MASS_FACTORS]
+    return " / ".join("—" if r is None or nominal is None else f"×{r / nominal:.1f}"
+                      for r in ratios)
+
+
+def _growth_sentence(doc: dict) -> str:
+    mass = [f"mass-{f:.1f}" for f in MASS_FACTORS]
+    failed = {c: sum(doc["results"][m][c]["failures"] for m in mass) for c in doc["controllers"]}
+    return (f"the z error of `{CANDIDATE}` grows {_growth(doc, CANDIDATE)} "
+            f"({failed[CANDIDATE]} failed flights), of `{BASELINE}` {_growth(doc, BASELINE)} "
+            f"({failed[BASELINE]}), of the non-adaptive `smc` {_growth(doc, 'smc')} "
+            f"({failed['smc']}). The PID's velocity integrator removes a constant weight error "
+            "in steady state, whereas the σ-modification of the ASMC's update law leaks its "
+            "estimate towards zero — bounded weights for a bias under a constant disturbance.")
+
+
+def _dropout_outcome(doc: dict, name: str) -> str:
+    """"`name` (longest outage … ms): k of n flights failed"."""
+    longest = longest_outage_s(scenarios()[name].plant.sensor, doc["scenarios"][name]["duration_s"])
+    cells = doc["results"][name].values()
+    return (f"`{name}` (longest outage {1000 * longest:.0f} ms): "
+            f"{sum(c['failures'] for c in cells)} of {sum(c['flights'] for c in cells)} "
+            "flights failed")
+
+
+def _observations(doc: dict) -> list[str]:
+    """Measured remarks that the tables do not spell out."""
+    warm = _relative_change(doc, "asmc-cascaded-warm", CANDIDATE)
+    pos = _relative_change(doc, "asmc-cascaded-pos", CANDIDATE)
+    landing = doc["results"]["takeoff-landing"]
+    law = controllers()[CANDIDATE].params.adaptation
+    leak = law.sigma_modification * law.rate[0]
+    lines = [
+        "* The `wall-dip` rows of `smc` and `asmc-cascaded` are the flights of cases 2 and 3 "
+        "of the experiment above in the `cascaded` formulation, `asmc-paper` those of case 3 "
+        "in the `paper` formulation: same case files, same seeds, the same numbers.",
+        f"* Warm start: over the {len(warm)} scenarios where both flew, the RMS error of "
+        f"`asmc-cascaded-warm` differs from the cold start's by {100 * min(warm):+.1f} % … "
+        f"{100 * max(warm):+.1f} % (median {100 * sorted(warm)[len(warm) // 2]:+.1f} %). The "
+        "σ-modification "
+        f"(σγ = {leak:.2g} 1/s on x, y, z) forgets initial weights within seconds, so only the "
+        "first seconds "
+        "differ; the short take-off/landing shows it most (z "
+        f"{_mm(landing[CANDIDATE]['error_1norm']['z'])} → "
+        f"{_mm(landing['asmc-cascaded-warm']['error_1norm']['z'])} mm).",
+        f"* The network on [velocity, position] is worse than on the velocity alone in "
+        f"{sum(c > 0 for c in pos)} of {len(pos)} scenarios (RMS {100 * min(pos):+.0f} % … "
+        f"{100 * max(pos):+.0f} %), probably because the same 40 neurons then cover a 9-D box "
+        "instead of a 6-D one, so fewer of them are active at any state.",
+        f"* Mass error: {_growth_sentence(doc)}",
+        "* Dropouts: the N flights of a scenario share one outage schedule (seeded per "
+        "scenario, `docs/design.md`), so a fatal outage is met by every flight and every "
+        "controller: the failure count of a dropout row is one realisation of the outages, "
+        "not N. While odometry is lost every controller here holds its rotor command — its "
+        "attitude loop runs on the odometry too (a PX4 would keep its attitude loop on the "
+        "IMU). " + "; ".join(_dropout_outcome(doc, name) for name in DROPOUTS
+                             if name in doc["results"]) + ".",
+    ]
+    return lines
 
 
 def compare_section(flights: int, out: Path, docs: Path) -> str:
@@ -99,7 +185,14 @@ def compare_section(flights: int, out: Path, docs: Path) -> str:
     print(f"make_results: controller comparison -> {out}", file=sys.stderr)
     doc = compare(CompareSettings(flights=flights), out, progress=_Progress())
     shutil.copyfile(out / FIGURE_FILE, docs / "figures" / "compare.png")
-    wall_rows, wins, total = _wall_checks(doc)
+    return render_section(doc)
+
+
+def render_section(doc: dict) -> str:
+    """The Markdown section of a ``compare.json`` document."""
+    flights = doc["settings"]["flights"]
+    wall_rows, wins, total = _wall_checks(doc, acceptance=True)
+    other_rows, other_wins, other_total = _wall_checks(doc, acceptance=False)
     verdict = wins == total
     failures = _failure_rows(doc)
     settings = doc["settings"]
@@ -129,14 +222,20 @@ def compare_section(flights: int, out: Path, docs: Path) -> str:
         "|:---|---:|---:|---:|:---|:---|", *wall_rows, "",
         f"**Verdict: {'holds' if verdict else 'does not hold'}** — the cascaded ASMC beats "
         f"the PID baseline in both z and lateral error in {wins} of the {total} near-wall "
-        "scenarios.", "",
+        "scenarios with the nominal vehicle and sensing.", "",
+        "The same comparison on the near-wall dip with a mass error or degraded odometry (not "
+        f"part of the check above): the ASMC is ahead in both in {other_wins} of "
+        f"{other_total}.", "",
+        "| scenario | z | lateral | failed | ASMC lower z | ASMC lower lateral |",
+        "|:---|---:|---:|---:|:---|:---|", *other_rows, "",
         "### Mass error (controllers keep the nominal 0.8-kg model)", "",
         "z error 1-norm [mm] (failed flights) on the near-wall dip, and its growth over the "
         "nominal mass.", "",
         "| controller | nominal | ×0.8 | ×1.2 | growth ×0.8 / ×1.2 |", "|:---|---:|---:|---:|---:|",
         *_mass_rows(doc), "",
         "### Failures", "",
-        *(["| scenario | controller | failed |", "|:---|:---|:---|", *failures] if failures
-          else ["No flight of any controller failed."]), "",
+        *(["| scenario | controller | failed | note |", "|:---|:---|:---|:---|", *failures]
+          if failures else ["No flight of any controller failed."]), "",
+        "### Observations", "", *_observations(doc), "",
     ]
     return "\n".join(lines)

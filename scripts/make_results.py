@@ -81,7 +81,8 @@ def _paper_part(flights: int, out_root: Path) -> str:
         shutil.copytree(out / "figures", figures)
 
     doc = ["# Results: the paper's experiment in simulation", "",
-           "Regenerate with `make results` (≈ 1–2 min). Each formulation is the same as "
+           "Regenerate with `make results` (this part ≈ 1–2 min, the whole page with the "
+           "controller comparison ≈ 5–8 min). Each formulation is the same as "
            f"`adaptive-smc experiment --flights {flights} --formulation F --out results/F`"
            " on the three shipped cases (`config/case*.yaml`), seeds 0…11 (flight *i* of every "
            "case uses seed *i*). Error 1-norm = mean |e| over the 80 s flight (paper Fig. 9), "

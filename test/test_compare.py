@@ -39,7 +39,8 @@ from adaptive_smc.sim.scenarios import scenarios
 
 HOVER = PlantParams(initial_position_m=(0.0, 0.0, 1.0))
 CELL_KEYS = {"flights", "failures", "failure_kinds", "succeeded", "error_1norm", "error_rms_m",
-             "thrust_deviation_rms_n", "torque_rms_nm", "saturation_fraction"}
+             "thrust_deviation_rms_n", "torque_rms_nm", "saturation_fraction",
+             "saturated_error_1norm"}
 
 
 def hover_spec(controller, seed: int = 0, plant: PlantParams = HOVER) -> FlightSpec:
@@ -88,6 +89,7 @@ def test_a_crashing_flight_is_counted_by_kind_and_left_out_of_the_means() -> Non
     assert (cell["failures"], cell["succeeded"], cell["failure_kinds"]) == (
         1, 1, {"crash-ground": 1})
     assert cell["error_1norm"] == rows[0]["error_1norm"]
+    assert cell["saturated_error_1norm"] == {"x": None, "y": None, "z": None}
     table = format_comparison({"hover": {"pid": cell}})
     assert "1/2 crash-ground 1" in table
 
@@ -115,6 +117,14 @@ def synthetic(n: int = 100, error_m: float = 0.01, thrust_n: float = 7.85,
 ], ids=["ok", "wall", "ground", "non-finite", "far", "nan", "saturated"])
 def test_failure_kind(record: FlightRecord, kind: str | None) -> None:
     assert failure_kind(record) == kind
+
+
+def test_saturated_flights_are_failures_whose_tracking_is_kept_apart() -> None:
+    rows = [flight_row(synthetic(error_m=e, thrust_n=20.0), VehicleParams()) for e in (0.1, 0.3)]
+    cell = summarize_cell([*rows, flight_row(synthetic(error_m=0.02), VehicleParams())])
+    assert cell["failure_kinds"] == {"saturated": 2}
+    assert cell["error_1norm"]["x"] == pytest.approx(0.02)
+    assert cell["saturated_error_1norm"]["x"] == pytest.approx(0.2)
 
 
 def test_a_cell_where_every_flight_failed_shows_no_numbers() -> None:
@@ -241,3 +251,15 @@ def test_compare_json_schema(cli_run: dict) -> None:
     lost = doc["flights"]["vicon-dropouts"]["pid"][0]["odometry_lost_fraction"]
     assert 0.0 < lost < 0.5
     assert doc["wall_time_s"] > 0.0 and doc["sim_time_s"] > 0.0
+
+
+def test_the_docs_section_renders_from_a_comparison(everything: dict) -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    from compare_section import COMPARE_HEADING, render_section
+
+    text = render_section(everything)
+    assert text.startswith(COMPARE_HEADING)
+    assert "**Verdict: " in text and "| wall-hover-0.15 |" in text
+    assert "### Mass error" in text and "### Failures" in text

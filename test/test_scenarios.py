@@ -32,6 +32,7 @@ from adaptive_smc.sim.scenarios import (
     DROPOUTS,
     MASS_FACTORS,
     WALL_GAPS_M,
+    longest_outage_s,
     scenarios,
     wall_x_for_gap_m,
 )
@@ -81,6 +82,12 @@ def test_dropout_schedule_depends_on_its_seed_only() -> None:
     c = lost_series(dataclasses.replace(params, dropout_seed=2), 5000)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
+
+
+def test_longest_outage_is_the_longest_lost_run() -> None:
+    params = SensorParams(dropout_rate_hz=1.0, dropout_mean_s=0.1, dropout_seed=4)
+    lost = lost_series(params, 3000)
+    assert longest_outage_s(params, 30.0) == burst_lengths(lost).max() / params.rate_hz
 
 
 def hover_flight(sensor: SensorParams, seed: int = 0, name: str = "f") -> FlightSpec:

@@ -11,12 +11,15 @@ failure_kind`: ``crash-ground``, ``crash-wall``, ``diverged``, ``saturated`` or 
      "error_1norm": {"x": m, "y": m, "z": m},   # paper Fig. 9 metric [m]
      "error_rms_m": m,                          # RMS of the 3-D position error [m]
      "thrust_deviation_rms_n": N, "torque_rms_nm": N·m,
-     "saturation_fraction": 0…1}
+     "saturation_fraction": 0…1,
+     "saturated_error_1norm": {"x": m, "y": m, "z": m}}
 
 Every number of a cell is the mean over the flights that did **not** fail; failed flights are
 counted, by kind, and never averaged in (a crashed flight's frozen error would say nothing
-about tracking). With no successful flight the numbers are None. Everything is JSON-ready
-(finite floats or None).
+about tracking). With no successful flight the numbers are None. The one exception is kept
+apart: ``saturated_error_1norm`` is the mean 1-norm of the flights that failed as
+``saturated`` — they flew to the end, so their tracking is worth seeing (None if there are
+none). Everything is JSON-ready (finite floats or None).
 """
 
 from __future__ import annotations
@@ -79,6 +82,7 @@ def _mean(values: Sequence[float | None]) -> float | None:
 def summarize_cell(rows: Sequence[dict]) -> dict:
     """One (scenario, controller) cell from its flight rows (module docstring)."""
     ok = [r for r in rows if r["failure"] is None]
+    saturated = [r for r in rows if r["failure"] == "saturated"]
     kinds = Counter(r["failure"] for r in rows if r["failure"] is not None)
     return {
         "flights": len(rows),
@@ -88,6 +92,8 @@ def summarize_cell(rows: Sequence[dict]) -> dict:
         "error_1norm": {a: _mean([r["error_1norm"][a] for r in ok]) for a in AXES},
         "error_rms_m": _mean([r["error_rms_m"] for r in ok]),
         **{key: _mean([r[key] for r in ok]) for key in _EFFORT},
+        "saturated_error_1norm": {a: _mean([r["error_1norm"][a] for r in saturated])
+                                  for a in AXES},
     }
 
 

@@ -21,7 +21,8 @@ atomically, ``compare.json`` — its presence means the run completed. Schema::
      "settings": {"flights": N, "seed": S, "duration_scale": f, "training_flights": T,
                   "evaluation_seeds": [...], "training_seeds": [...]},
      "controllers": {name: {"description": ...}},
-     "scenarios": {name: {"description": ..., "duration_s": s, "near_wall": bool}},
+     "scenarios": {name: {"description": ..., "duration_s": s, "near_wall": bool,
+                          "group": one of scenarios.GROUPS}},
      "results": {scenario: {controller: cell}},      # cell: analysis.comparison
      "flights": {scenario: {controller: [row, ...]}},
      "training": {scenario: {"seeds": [...], "used": k, "mean_weights_norm": ‖λ̂‖}},
@@ -249,7 +250,8 @@ def run_compare(settings: CompareSettings, progress: Progress | None = None) -> 
         "controllers": {c: {"description": all_controllers[c].description}
                         for c in settings.controllers},
         "scenarios": {s: {"description": all_scenarios[s].description,
-                          "duration_s": duration[s], "near_wall": all_scenarios[s].near_wall}
+                          "duration_s": duration[s], "near_wall": all_scenarios[s].near_wall,
+                          "group": all_scenarios[s].group}
                       for s in settings.scenarios},
         "results": {s: {c: summarize_cell(rows[s, c]) for c in settings.controllers}
                     for s in settings.scenarios},

@@ -49,11 +49,15 @@ import numpy as np
 
 from ..core.aerodynamics.turbulence import GustParams
 from ..core.plant.ground_contact import GroundContactParams
-from ..core.plant.sensors import DropoutSchedule
+from ..core.plant.sensors import DropoutSchedule, SensorParams
 from ..core.plant.simulator import PlantParams
 from ..core.trajectories import AlongWall, Hover, TakeoffLanding, Trajectory
 from ..params.case_file import load_case
 from ..resources import paper_case_files
+
+GROUPS = ("paper", "ground", "wall", "wind", "model", "sensing")
+"""Scenario groups: the paper's environments; ground effect with touchdowns; wall distance and
+paths along the wall; wind; a model (mass) error; odometry dropouts and latency."""
 
 WALL_GAPS_M = (0.15, 0.30, 0.45, 0.60)
 """Rotor-tip-to-wall gaps of the hover sweep [m]."""
@@ -82,6 +86,7 @@ class Scenario:
         plant: the truth plant, sensing included.
         trajectory: the reference.
         duration_s: flight length [s].
+        group: what the scenario varies, one of :data:`GROUPS`.
     """
 
     name: str
@@ -89,6 +94,7 @@ class Scenario:
     plant: PlantParams
     trajectory: Trajectory
     duration_s: float
+    group: str
 
     @property
     def near_wall(self) -> bool:
@@ -115,6 +121,17 @@ def _start_at(plant: PlantParams, trajectory: Trajectory) -> PlantParams:
     return replace(plant, initial_position_m=tuple(float(v) for v in start))
 
 
+def longest_outage_s(sensor: SensorParams, duration_s: float) -> float:
+    """Longest run of lost samples of ``sensor``'s dropout schedule within ``duration_s`` [s]
+    (the schedule is the same for every flight of a scenario)."""
+    schedule = DropoutSchedule(sensor)
+    longest = run = 0
+    for _ in range(round(duration_s * sensor.rate_hz)):
+        run = run + 1 if schedule.lost() else 0
+        longest = max(longest, run)
+    return longest / sensor.rate_hz
+
+
 @cache
 def scenarios() -> dict[str, Scenario]:
     """Every scenario by name, in table order (see the module docstring)."""
@@ -123,43 +140,47 @@ def scenarios() -> dict[str, Scenario]:
     dip = case_wall.trajectory
     out = [
         Scenario("open-dip", "paper case 1: open space, periodic dip into ground effect",
-                 open_plant, case_open.trajectory, case_open.duration_s),
+                 open_plant, case_open.trajectory, case_open.duration_s, "paper"),
         Scenario("wall-dip", "paper cases 2/3: the periodic dip 0.42 m (tip gap) from the wall",
-                 wall_plant, dip, case_wall.duration_s),
+                 wall_plant, dip, case_wall.duration_s, "paper"),
     ]
     landing = TakeoffLanding()
     gear = GroundContactParams(enabled=True, gear_height_m=landing.ground_z_m)
     out.append(Scenario(
         "takeoff-landing", "take off from the gear, hover at 0.3 m in ground effect, land",
         _start_at(replace(open_plant, ground_contact=gear), landing), landing,
-        landing.touchdown_s + 4.0))
+        landing.touchdown_s + 4.0, "ground"))
     for gap in WALL_GAPS_M:
         wall = replace(wall_plant.wall, point_m=(wall_x_for_gap_m(gap, wall_plant), 0.0))
         plant, hover = _hover(wall_plant, wall=wall)
         out.append(Scenario(f"wall-hover-{gap:.2f}", f"hover at 1 m, rotor tip {gap:.2f} m "
-                            "from the wall", plant, hover, 40.0))
+                            "from the wall", plant, hover, 40.0, "wall"))
     gusts = GustParams(enabled=True, mean_wind_mps=(3.0, 0.0, 0.0),
                        intensity_mps=(1.5, 1.5, 0.77), correlation_time_s=2.0)
     plant, hover = _hover(open_plant, gusts=gusts)
     out.append(Scenario("gusts", "hover at 1 m in a 3 m/s wind with gusts (σ 1.5 m/s)",
-                        plant, hover, 40.0))
+                        plant, hover, 40.0, "wind"))
     along = AlongWall(wall_point_m=wall_plant.wall.point_m, wall_normal=wall_plant.wall.normal)
     out.append(Scenario("along-wall", "3-D figure-eight along the wall, tip gap 0.32–0.52 m, "
-                        "0.3–0.9 m high", _start_at(wall_plant, along), along, 40.0))
+                        "0.3–0.9 m high", _start_at(wall_plant, along), along, 40.0, "wall"))
     for factor in MASS_FACTORS:
         vehicle = replace(wall_plant.vehicle, mass_kg=wall_plant.vehicle.mass_kg * factor)
         out.append(Scenario(f"mass-{factor:.1f}", f"wall-dip, true mass ×{factor:.1f} "
                             "(controllers keep the nominal model)",
-                            replace(wall_plant, vehicle=vehicle), dip, case_wall.duration_s))
+                            replace(wall_plant, vehicle=vehicle), dip, case_wall.duration_s,
+                            "model"))
     for name, (rate_hz, mean_s) in DROPOUTS.items():
         sensor = replace(wall_plant.sensor, dropout_rate_hz=rate_hz, dropout_mean_s=mean_s,
                          dropout_seed=DROPOUT_SEED)
         lost = DropoutSchedule(sensor).lost_fraction
+        longest = longest_outage_s(sensor, case_wall.duration_s)
         out.append(Scenario(name, f"wall-dip, odometry outages {rate_hz:g}/s of mean "
-                            f"{1000 * mean_s:.0f} ms (≈ {100 * lost:.0f} % lost; command held)",
-                            replace(wall_plant, sensor=sensor), dip, case_wall.duration_s))
+                            f"{1000 * mean_s:.0f} ms (≈ {100 * lost:.0f} % lost, longest "
+                            f"{1000 * longest:.0f} ms; command held)",
+                            replace(wall_plant, sensor=sensor), dip, case_wall.duration_s,
+                            "sensing"))
     sensor = replace(wall_plant.sensor, delay_s=wall_plant.sensor.delay_s + ADDED_LATENCY_S)
     out.append(Scenario("vicon-latency", f"wall-dip, +{1000 * ADDED_LATENCY_S:.0f} ms "
                         "odometry latency", replace(wall_plant, sensor=sensor), dip,
-                        case_wall.duration_s))
+                        case_wall.duration_s, "sensing"))
     return {s.name: s for s in out}
