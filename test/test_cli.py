@@ -191,3 +191,17 @@ def test_analyze_into_the_experiment_directory_keeps_its_bags(smoke_run: dict,
 def test_analyze_missing_bag_is_a_usage_error(tmp_path: Path) -> None:
     missing = tmp_path / "no_bag"
     assert_usage_error(run_cli("analyze", missing, "--out", tmp_path / "out"), str(missing))
+
+
+def test_experiment_effort_is_measured_against_the_cases_own_vehicle(tmp_path: Path) -> None:
+    """Regression: the summary's thrust deviation and saturation used the default 0.8-kg
+    vehicle whatever the case's plant, so a 1-kg vehicle hovering perfectly reported ≈ 2 N of
+    thrust deviation (0.2 kg × g)."""
+    heavy = {"vehicle": {"mass_kg": 1.0}, "initial_position_m": [0.0, 0.0, 1.0]}
+    case = write_case(tmp_path / "heavy.yaml", {"case_name": "heavy", "duration_s": 1.0},
+                      plant=heavy, controller={"vehicle": {"mass_kg": 1.0},
+                                               "reference": {"kind": "hover"}})
+    result = run_cli("experiment", "--flights", "1", "--out", tmp_path / "out", "--case", case)
+    assert result.returncode == 0, result.stderr
+    deviation = load_summary(tmp_path / "out")["cases"]["heavy"]["thrust_deviation_rms_n"][0]
+    assert deviation < 1.0  # ≈ 0.65 N of control activity; the bug gave ≈ 2.0 N

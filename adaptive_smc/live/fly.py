@@ -240,6 +240,6 @@ def fly_case(case: FlightCase, duration_s: float, out: Path, mode: str = "lockst
     bad = {name: code for name, code in codes.items() if code != 0}
     if bad:
         raise RuntimeError(f"node exit codes {bad}; logs in {out / 'logs'}")
-    summary = analyze([bag], out)
+    summary = analyze([bag], out, vehicle=case.plant.vehicle)
     summary["ros_domain_id"] = int(env["ROS_DOMAIN_ID"])
     return summary

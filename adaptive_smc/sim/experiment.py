@@ -78,6 +78,16 @@ def prepare_output(out_dir: Path, subdirs: tuple[str, ...] = ("bags", "figures")
         (out_dir / sub).mkdir()
 
 
+def summarize_cases(cases: list[FlightCase], records: list[FlightRecord]) -> dict:
+    """The summary of ``records``, each case's effort and saturation metrics against that
+    case's true vehicle (its hover thrust and rotor limits), in the order of ``cases``."""
+    summary: dict = {"cases": {}}
+    for case in cases:
+        own = [r for r in records if r.case == case.name]
+        summary["cases"].update(summarize(own, case.plant.vehicle)["cases"])
+    return summary
+
+
 def _write_bag(args: tuple[Path, FlightRecord]) -> Path:
     path, record = args
     return write_flight_bag(path, record)
@@ -117,7 +127,7 @@ def run_experiment(cases: list[FlightCase], flights: int, out_dir: Path, seed: i
     jobs = [(bag_path(out_dir, r), r) for r in flown]
     with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
         futures = [pool.submit(_write_bag, job) for job in jobs]
-        summary = summarize(flown)
+        summary = summarize_cases(cases, flown)
         if progress is not None:
             progress("figures", 0.0)
         plot_all(flown, summary, out_dir)
