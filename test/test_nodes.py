@@ -52,6 +52,7 @@ from ros_harness import (
 )
 
 from adaptive_smc.core.controllers.weights_file import save_weights
+from adaptive_smc.core.plant.sensors import DropoutSchedule, SensorParams
 from adaptive_smc.core.vehicle import GRAVITY_MPS2
 from adaptive_smc.params.case_file import load_case
 
@@ -486,3 +487,29 @@ def test_weights_file_of_another_network_does_not_crash(node_launcher: NodeLaunc
         lines = error_lines(node)
         assert node.returncode == BAD_PARAMETER_EXIT and len(lines) == 1, node.describe()
         assert "weights_file" in lines[0] and str(weights) in lines[0], lines[0]
+
+
+# ------------------------------------------------------------- h. odometry dropouts
+
+
+def test_plant_does_not_publish_the_samples_its_dropout_schedule_loses(
+        node_launcher: NodeLauncher, ros_client: RosClient) -> None:
+    """The live plant loses the samples the headless loop loses (same schedule): none of the
+    received odometry stamps is a lost sample, and the controller still answers every one."""
+    rate_hz, mean_s, seed = 3.0, 0.05, 7
+    logs = subscribe_flight(ros_client)
+    nodes = start_flight(node_launcher, plant_args=(
+        "-p", f"sensor.dropout_rate_hz:={rate_hz}", "-p", f"sensor.dropout_mean_s:={mean_s}",
+        "-p", f"sensor.dropout_seed:={seed}"))
+    wait_answered(logs, 150, nodes=nodes)
+    period_ns = round(1e9 / SensorParams().rate_hz)
+    received = sorted({s // period_ns for s in logs["odom"].stamps()})
+    schedule = DropoutSchedule(SensorParams(dropout_rate_hz=rate_hz, dropout_mean_s=mean_s,
+                                            dropout_seed=seed))
+    lost = [schedule.lost() for _ in range(received[-1] + 1)]
+    assert sum(lost) > 5
+    assert not [k for k in received if lost[k]]
+    delivered = [k for k in range(received[0], received[-1] + 1) if not lost[k]]
+    assert len(received) >= 0.95 * len(delivered)
+    missing, inside = unanswered(logs["cmd/wrench"].stamps(), logs["odom"].stamps())
+    assert inside > 100 and not missing
