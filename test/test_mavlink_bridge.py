@@ -65,6 +65,9 @@ def _command(bridge: MavlinkBridge, stamp_ns: int, yaw_enu_rad: float, thrust_n:
 
 
 def _last_setpoint_after(vehicle: ScriptedAutopilot, t_s: float, timeout_s: float = 2.0):
+    """The newest SET_ATTITUDE_TARGET received after ``t_s`` — take ``t_s`` *after* submitting
+    a command: the stream then only re-sends that command (an idle setpoint could slip in
+    between a time taken before the command and its submission)."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         late = [m for t, m in vehicle.received["SET_ATTITUDE_TARGET"] if t > t_s]
@@ -88,16 +91,14 @@ def test_heartbeat_identity_and_target_from_the_vehicles_heartbeat(pair):
 
 def test_setpoint_frames_thrust_and_type_mask(pair):
     bridge, vehicle = pair
-    t = time.monotonic()
     _command(bridge, 1_000, math.pi / 2, 7.848)  # facing north in ENU = yaw 0 in NED
-    sp = _last_setpoint_after(vehicle, t)
+    sp = _last_setpoint_after(vehicle, time.monotonic())
     assert sp.type_mask == 7  # the three rate bits together; never THROTTLE_IGNORE (64)
     assert np.allclose(sp.q, [1.0, 0.0, 0.0, 0.0], atol=1e-6)
     assert abs(np.linalg.norm(sp.q) - 1.0) < 1e-6
     assert sp.thrust == pytest.approx(7.848 / 18.0, abs=1e-6)  # default linear model, 18 N
-    t = time.monotonic()
     _command(bridge, 2_000, 0.0, 18.0 * 1.5)  # facing east (ENU 0) = NED yaw +90°; too much
-    sp = _last_setpoint_after(vehicle, t)
+    sp = _last_setpoint_after(vehicle, time.monotonic())
     yaw_ned = math.atan2(2 * (sp.q[0] * sp.q[3] + sp.q[1] * sp.q[2]),
                          1 - 2 * (sp.q[2] ** 2 + sp.q[3] ** 2))
     assert yaw_ned == pytest.approx(math.pi / 2, abs=1e-6)
@@ -374,9 +375,8 @@ def test_fuzzed_bytes_are_counted_and_the_link_survives(pair):
     status = bridge.status()
     assert status.link_counters.bad_data > 100
     assert status.link == "up" and status.target == (1, 1)
-    t = time.monotonic()
     _command(bridge, 77, 0.0, 8.0)
-    assert _last_setpoint_after(vehicle, t).thrust > 0.0
+    assert _last_setpoint_after(vehicle, time.monotonic()).thrust > 0.0
 
 
 @pytest.mark.parametrize("pair", [{"config": {"setpoint": SetpointParams(mode="body_rate")}}],
@@ -390,10 +390,9 @@ def test_body_rate_mode_sends_all_three_rates_from_the_attitude_error(pair):
     roll = 0.1  # the reference: roll right-wing-down 0.1 rad (FLU), facing north
     q = (math.cos(math.pi / 4) * math.cos(roll / 2), math.cos(math.pi / 4) * math.sin(roll / 2),
          math.sin(math.pi / 4) * math.sin(roll / 2), math.sin(math.pi / 4) * math.cos(roll / 2))
-    t = time.monotonic()
     bridge.submit_attitude(2, q)
     bridge.submit_thrust(2, 8.0)
-    sp = _last_setpoint_after(vehicle, t)
+    sp = _last_setpoint_after(vehicle, time.monotonic())
     assert sp.type_mask == 128  # ATTITUDE_IGNORE only: the three rates are used together
     assert sp.body_roll_rate == pytest.approx(6.5 * roll, rel=0.05)  # FLU x = FRD x
     assert abs(sp.body_pitch_rate) < 1e-3 and abs(sp.body_yaw_rate) < 1e-3
