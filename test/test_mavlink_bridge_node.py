@@ -154,3 +154,56 @@ def test_heartbeat_loss_is_a_diagnostics_error_and_the_node_keeps_running(
     vehicle.heartbeats = True
     wait_until(lambda: bridge_level() == 0, 15.0, "OK again once the heartbeat is back")
     assert node.alive()
+
+
+def _hover_odometry(client: RosClient) -> Odometry:
+    msg = Odometry()
+    msg.header.stamp = client.node.get_clock().now().to_msg()
+    msg.header.frame_id, msg.child_frame_id = "world", "base_link"
+    msg.pose.pose.position.z = 0.25
+    msg.pose.pose.orientation.w = 1.0
+    return msg
+
+
+def test_controller_engaged_by_the_bridges_vehicle_state(bridge_and_vehicle, node_launcher,
+                                                         ros_client: RosClient):
+    """Controller + bridge + (scripted) autopilot: no commands while the vehicle is disarmed;
+    once it reports armed in OFFBOARD the controller starts — at reference time 0."""
+    from geometry_msgs.msg import PoseStamped
+
+    _, vehicle = bridge_and_vehicle
+    controller = node_launcher.start_controller(
+        "-p", "engage.vehicle_state_topic:=vehicle/state", "-p", "odom_timeout_s:=0.5",
+        sim=False)
+    controller.wait_for_output("controller: formulation")
+    odom_pub = ros_client.publisher(Odometry, "odom", sensor_qos(10))
+    commands = ros_client.subscribe(WrenchStamped, "cmd/wrench", 1000)
+    references = ros_client.subscribe(PoseStamped, "controller/reference", 1000)
+    running = threading.Event()
+    running.set()
+
+    def feed() -> None:
+        while running.is_set():
+            odom_pub.publish(_hover_odometry(ros_client))
+            time.sleep(0.02)
+    feeder = threading.Thread(target=feed, daemon=True)
+    feeder.start()
+    try:
+        time.sleep(3.0)  # odometry flows, the vehicle is disarmed
+        assert len(commands) == 0, "commands while the vehicle is not engaged"
+        assert all(m.thrust == 0.0 for m in vehicle.messages("SET_ATTITUDE_TARGET"))  # idle
+        vehicle.custom_mode, vehicle.base_mode = 6 << 16, 129  # OFFBOARD, armed
+        first = commands.wait_for(1, timeout_s=10.0)[0]
+        assert first.wrench.force.z > 0.0
+        ref = references.wait_for(1, timeout_s=5.0)[0]
+        assert ref.pose.position.z == pytest.approx(0.25, abs=1e-6)  # periodic dip at t = 0
+        wait_until(lambda: any(m.thrust > 0.2 for m in vehicle.messages("SET_ATTITUDE_TARGET")),
+                   5.0, "the controller's commands reaching the autopilot")
+        vehicle.base_mode = 1  # disarmed: commands stop
+        time.sleep(1.5)
+        n = len(commands)
+        time.sleep(0.5)
+        assert len(commands) == n
+    finally:
+        running.clear()
+        feeder.join(timeout=2.0)

@@ -15,6 +15,14 @@ ramped from hover down to ``(1 − failsafe.thrust_drop)·m g`` over ``failsafe.
 open-loop slow descent: ≈ 0.5 m/s² for the default 5 %), reports ERROR, and resumes normal
 control when fresh odometry returns. It never publishes a non-finite number.
 
+Engagement (``engage.vehicle_state_topic``, off by default): on a real or SITL vehicle the
+controller gets odometry long before the vehicle flies; commanding — and adapting — against a
+vehicle standing on the ground winds the estimate up. With the topic set (diagnostic_msgs/
+DiagnosticStatus, the ``mavlink_bridge``'s ``vehicle/state``) the node publishes commands only
+while that status reports ``armed`` and ``in_offboard`` True; each engagement restarts the
+reference time and the adaptation (from the weights it started with). Meanwhile the bridge
+streams its idle setpoint.
+
 Services (std_srvs/Trigger): ``~/reset_adaptation``, ``~/save_weights`` and
 ``~/load_weights`` (file ``weights_file``; also loaded at start when it exists).
 """
@@ -70,6 +78,10 @@ EXTRA = {
     "failsafe.ramp_s": (2.0, ParamSpec("failsafe thrust ramp time [s]", low=0.0, high=60.0,
                                        low_exclusive=True)),
     "weights_file": ("", ParamSpec("learned weights (.npz) for save/load; '' = none")),
+    "engage.vehicle_state_topic": ("", ParamSpec(
+        "'' = control from the first odometry; a topic (the mavlink_bridge's vehicle/state): "
+        "command only while it reports armed and in_offboard, each engagement starting a new "
+        "time base and the initial weights")),
 }
 
 
@@ -92,6 +104,8 @@ class ControllerNode(Node):
         self._drop = float(extra["failsafe.thrust_drop"])
         self._ramp_s = float(extra["failsafe.ramp_s"])
         self._weights_file = str(extra["weights_file"])
+        engage_topic = str(extra["engage.vehicle_state_topic"])
+        self._engaged = not engage_topic
         self._ctrl = AdaptiveSlidingModeController([self.params.controller])
         self._trajectory = self.params.reference.trajectory()
         self._setpoint: PoseStamped | None = None
@@ -101,7 +115,7 @@ class ControllerNode(Node):
         self._last_yaw = 0.0
         self._failsafe_since_ns: int | None = None
         self._counts = {"accepted": 0, "non_finite": 0, "out_of_order": 0, "stale": 0,
-                        "saturated": 0, "guarded": 0, "failsafe_commands": 0}
+                        "saturated": 0, "guarded": 0, "failsafe_commands": 0, "not_engaged": 0}
         self._window = (0, self.get_clock().now().nanoseconds)  # for the loop rate
         if self._weights_file and Path(self._weights_file).is_file():
             try:
@@ -109,6 +123,7 @@ class ControllerNode(Node):
             except ValueError as exc:
                 raise ParameterError(f"weights_file: {exc}") from None
             self.get_logger().info(f"warm start: weights from {self._weights_file}")
+        self._initial_weights = self._ctrl.weights.copy()
 
         self._pub_wrench = self.create_publisher(WrenchStamped, "cmd/wrench", 10)
         self._pub_attitude = self.create_publisher(QuaternionStamped, "cmd/attitude", 10)
@@ -123,6 +138,8 @@ class ControllerNode(Node):
                               reliability=ReliabilityPolicy.BEST_EFFORT)
         self.create_subscription(Odometry, "odom", self._on_odom, odom_qos)
         self.create_subscription(PoseStamped, "reference", self._on_reference, 10)
+        if engage_topic:
+            self.create_subscription(DiagnosticStatus, engage_topic, self._on_vehicle_state, 10)
         self.create_service(Trigger, "~/reset_adaptation", self._on_reset_adaptation)
         self.create_service(Trigger, "~/save_weights", self._on_save_weights)
         self.create_service(Trigger, "~/load_weights", self._on_load_weights)
@@ -160,6 +177,19 @@ class ControllerNode(Node):
         if all(math.isfinite(v) for v in (p.x, p.y, p.z, o.w, o.x, o.y, o.z)):
             self._setpoint = msg
 
+    def _on_vehicle_state(self, msg: DiagnosticStatus) -> None:
+        values = {kv.key: kv.value for kv in msg.values}
+        engaged = values.get("armed") == "True" and values.get("in_offboard") == "True"
+        with self._lock:
+            if engaged and not self._engaged:
+                self._ctrl.reset()
+                self._ctrl.weights[:] = self._initial_weights
+                self._t0_ns = None
+                self.get_logger().info("engaged (armed, offboard): control starts, t = 0")
+            elif self._engaged and not engaged:
+                self.get_logger().warning(f"disengaged ({msg.message}): commands stop")
+            self._engaged = engaged
+
     def _on_odom(self, msg: Odometry) -> None:
         stamp = stamp_ns(msg.header.stamp)
         now = self.get_clock().now().nanoseconds
@@ -181,6 +211,9 @@ class ControllerNode(Node):
             if self._failsafe_since_ns is not None:
                 self.get_logger().info("fresh odometry: leaving failsafe")
                 self._failsafe_since_ns = None
+            if not self._engaged:
+                self._counts["not_engaged"] += 1
+                return
             if self._t0_ns is None:
                 self._t0_ns = stamp
             t_s = (stamp - self._t0_ns) * 1e-9
@@ -220,7 +253,8 @@ class ControllerNode(Node):
     def _watchdog(self) -> None:
         now = self.get_clock().now().nanoseconds
         with self._lock:
-            if self._last_accept_ns is None or now - self._last_accept_ns <= self._timeout_ns:
+            if not self._engaged or self._last_accept_ns is None or \
+                    now - self._last_accept_ns <= self._timeout_ns:
                 return
             if self._failsafe_since_ns is None:
                 self._failsafe_since_ns = now
@@ -243,7 +277,9 @@ class ControllerNode(Node):
         status.level = DiagnosticStatus.ERROR if failsafe else (
             DiagnosticStatus.WARN if self._last_stamp_ns < 0 else DiagnosticStatus.OK)
         status.message = ("failsafe: no fresh odometry" if failsafe else
-                          "waiting for odometry" if self._last_stamp_ns < 0 else "tracking")
+                          "waiting for odometry" if self._last_stamp_ns < 0 else
+                          "not engaged (vehicle not armed in offboard)" if not self._engaged
+                          else "tracking")
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = time_msg(now)

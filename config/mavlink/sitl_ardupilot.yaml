@@ -4,7 +4,8 @@
 #   ros2 run adaptive_smc mavlink_bridge --ros-args --params-file <this>
 #   ros2 run adaptive_smc controller --ros-args --params-file <this> -r odom:=vehicle/odom
 # With auto_engage the bridge switches to GUIDED_NOGPS and arms by itself, retrying while
-# ArduPilot refuses (its EKF needs ~25 s after boot); it sits ~4 s on the ground, then climbs.
+# ArduPilot refuses (its EKF needs ~25 s after boot). The controller waits for that (engage),
+# then holds the ground for 5 s (ArduCopter's ~4 s on the ground) and climbs to 1 m in 4 s.
 mavlink_bridge:
   ros__parameters:
     connection:
@@ -27,6 +28,9 @@ controller:
     formulation: cascaded               # the attitude reference is what goes over MAVLink
     adaptive: true
     odom_timeout_s: 0.5                 # the estimate arrives at 50 Hz, not Vicon's 100
+    engage:
+      vehicle_state_topic: vehicle/state  # command only while armed in offboard; t = 0 then
     reference:
-      kind: hover
-      hover: {position_m: [0.0, 0.0, 1.0], yaw_rad: 1.5708}   # 1 m above home, facing north
+      kind: step                        # from home on the ground up to 1 m, facing north
+      step: {start_m: [0.0, 0.0, 0.0], end_m: [0.0, 0.0, 1.0], time_s: 5.0, rise_s: 4.0,
+             yaw_rad: 1.5708}

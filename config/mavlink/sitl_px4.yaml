@@ -3,7 +3,8 @@
 # udp 14540. Without an RC, allow offboard without it: param set COM_RCL_EXCEPT 4.
 #   ros2 run adaptive_smc mavlink_bridge --ros-args --params-file <this>
 #   ros2 run adaptive_smc controller --ros-args --params-file <this> -r odom:=vehicle/odom
-# With auto_engage the bridge streams for 1 s, switches to OFFBOARD and arms.
+# With auto_engage the bridge streams for 1 s, switches to OFFBOARD and arms; the controller
+# waits for that (engage), then climbs from the ground to 1 m between 2 s and 6 s.
 mavlink_bridge:
   ros__parameters:
     connection:
@@ -20,9 +21,12 @@ mavlink_bridge:
     auto_timeout_s: 120.0
 controller:
   ros__parameters:
-    formulation: cascaded
+    formulation: cascaded               # the attitude reference is what goes over MAVLink
     adaptive: true
-    odom_timeout_s: 0.5
+    odom_timeout_s: 0.5                 # the estimate arrives at 50 Hz, not Vicon's 100
+    engage:
+      vehicle_state_topic: vehicle/state  # command only while armed in offboard; t = 0 then
     reference:
-      kind: hover
-      hover: {position_m: [0.0, 0.0, 1.0], yaw_rad: 1.5708}
+      kind: step                        # from home on the ground up to 1 m, facing north
+      step: {start_m: [0.0, 0.0, 0.0], end_m: [0.0, 0.0, 1.0], time_s: 2.0, rise_s: 4.0,
+             yaw_rad: 1.5708}
