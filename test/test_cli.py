@@ -55,7 +55,8 @@ def write_case(path: Path, experiment: dict, **sections: dict) -> Path:
 
 
 @pytest.mark.parametrize("args", [["--help"], ["experiment", "--help"], ["analyze", "--help"],
-                                  ["params", "--help"]], ids=lambda a: " ".join(a))
+                                  ["params", "--help"], ["fly", "--help"]],
+                         ids=lambda a: " ".join(a))
 def test_help_exits_zero(args: list[str]) -> None:
     result = run_cli(*args)
     assert result.returncode == 0, result.stderr
@@ -75,6 +76,17 @@ def test_params_lists_both_nodes() -> None:
 def test_bad_flight_count_is_a_usage_error(tmp_path: Path, flights: str) -> None:
     assert_usage_error(run_cli("experiment", "--flights", flights, "--out", tmp_path / "out"),
                        "--flights", "1…1000")
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("extra,expected", [
+    (["--via-mavlink", "px4", "--mode", "lockstep"], "--mode must be realtime"),
+    (["--via-mavlink", "inav"], "--via-mavlink")])
+def test_fly_via_mavlink_refuses_what_it_cannot_do(tmp_path: Path, extra: list[str],
+                                                   expected: str) -> None:
+    case = Path(__file__).resolve().parents[1] / "config" / "case3_wall_adaptive.yaml"
+    assert_usage_error(run_cli("fly", "--case", case, "--out", tmp_path / "out", *extra),
+                       expected)
     assert not (tmp_path / "out").exists()
 
 
