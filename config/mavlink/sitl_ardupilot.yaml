@@ -33,4 +33,4 @@ controller:
     reference:
       kind: step                        # from home on the ground up to 1 m, facing north
       step: {start_m: [0.0, 0.0, 0.0], end_m: [0.0, 0.0, 1.0], time_s: 5.0, rise_s: 4.0,
-             yaw_rad: 1.5708}
+             yaw_rad: 1.5708}           # ENU yaw: north, SITL's default heading

@@ -27,6 +27,6 @@ controller:
     engage:
       vehicle_state_topic: vehicle/state  # command only while armed in offboard; t = 0 then
     reference:
-      kind: step                        # from home on the ground up to 1 m, facing north
+      kind: step                        # from home on the ground up to 1 m
       step: {start_m: [0.0, 0.0, 0.0], end_m: [0.0, 0.0, 1.0], time_s: 2.0, rise_s: 4.0,
-             yaw_rad: 1.5708}
+             yaw_rad: 0.0}              # ENU yaw: east, the gz world's x; set your heading
