@@ -397,3 +397,28 @@ def test_body_rate_mode_sends_all_three_rates_from_the_attitude_error(pair):
     assert sp.body_roll_rate == pytest.approx(6.5 * roll, rel=0.05)  # FLU x = FRD x
     assert abs(sp.body_pitch_rate) < 1e-3 and abs(sp.body_yaw_rate) < 1e-3
     assert sp.q == pytest.approx([1.0, 0.0, 0.0, 0.0])  # a unit quaternion even when ignored
+
+
+def test_component_heartbeats_never_become_the_target():
+    """A camera of the vehicle (MAV_TYPE_CAMERA, the autopilot's MAV_AUTOPILOT, component 100)
+    heard first must not be taken for the autopilot."""
+    from pymavlink import mavutil
+
+    port = free_udp_port()
+    bridge = MavlinkBridge(_config(f"udpin:127.0.0.1:{port}"))
+    bridge.start()
+    camera = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1,
+                                        source_component=100)
+    try:
+        for _ in range(5):
+            camera.mav.heartbeat_send(30, 12, 0, 0, 4)
+            time.sleep(0.05)
+        assert not bridge.wait_for_vehicle(0.3)
+        vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}")
+        try:
+            assert bridge.wait_for_vehicle(3.0) and bridge.status().target == (1, 1)
+        finally:
+            vehicle.close()
+    finally:
+        camera.close()
+        bridge.stop()

@@ -64,7 +64,12 @@ from .telemetry import RateMeter, VehicleOdometry, VehicleTelemetry
 from .thrust_model import ThrottleCounter
 
 MAV_TYPE_ONBOARD_CONTROLLER = 18
-MAV_TYPE_GCS = 6
+COMPONENT_TYPES = frozenset({5, 6, 18, 26, 27, 30, 31, 32, 33, 34, 36, 37, 38, 39, 40, 41, 42,
+                             44, 48})
+"""MAV_TYPEs of components, not vehicles (antenna tracker, GCS, onboard controller, gimbal,
+ADS-B, camera, charging station, FLARM, servo, Open Drone ID, battery, parachute, log, OSD,
+IMU, GPS, winch, illuminator, gripper): their HEARTBEATs never make the target, even when they
+carry the autopilot's MAV_AUTOPILOT (PX4's camera and gimbal components do)."""
 MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
 GUID_OPTIONS_THRUST_BIT = 8
@@ -407,8 +412,7 @@ class MavlinkBridge:
                 self._on_statustext(int(msg.severity), text)
 
     def _on_heartbeat(self, msg, now: float) -> None:
-        if msg.type in (MAV_TYPE_GCS, MAV_TYPE_ONBOARD_CONTROLLER) or \
-                msg.autopilot == MAV_AUTOPILOT_INVALID:
+        if msg.type in COMPONENT_TYPES or msg.autopilot == MAV_AUTOPILOT_INVALID:
             return
         source = (msg.get_srcSystem(), msg.get_srcComponent())
         if self._target is None:
