@@ -9,6 +9,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 
@@ -227,3 +228,13 @@ def test_malformed_documents_name_the_path(tmp_path: Path, text: str) -> None:
         load_case(path)
     assert str(path) in str(info.value)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("kind", ["takeoff_landing", "along_wall"])
+def test_the_comparison_trajectories_are_controller_references(kind: str) -> None:
+    root = CONTROLLER_SCHEMA.build({"reference.kind": kind})
+    track = root.reference.trajectory().sample(np.linspace(0.0, 20.0, 5))
+    assert np.all(np.isfinite(track.position_m))
+    with pytest.raises(ParameterError, match="wall_normal"):
+        CONTROLLER_SCHEMA.build({"reference.kind": kind,
+                                 "reference.along_wall.wall_normal": [0.0, 0.0]})

@@ -14,10 +14,10 @@ from typing import Any
 from ..core.aerodynamics.ground_effect import GROUND_EFFECT_MODELS
 from ..core.controllers.asmc import FORMULATIONS, NN_INPUTS, ControllerParams
 from ..core.plant.simulator import PlantParams
-from ..core.trajectories import Hover, Lissajous, PeriodicDip, Step
+from ..core.trajectories import AlongWall, Hover, Lissajous, PeriodicDip, Step, TakeoffLanding
 from .schema import ParameterError, ParamSpec, build, coerce, flatten
 
-REFERENCE_KINDS = ("periodic_dip", "hover", "step", "lissajous")
+REFERENCE_KINDS = ("periodic_dip", "hover", "step", "lissajous", "takeoff_landing", "along_wall")
 
 
 @dataclass(frozen=True)
@@ -29,8 +29,10 @@ class ReferenceParams:
     hover: Hover = field(default_factory=Hover)
     step: Step = field(default_factory=Step)
     lissajous: Lissajous = field(default_factory=Lissajous)
+    takeoff_landing: TakeoffLanding = field(default_factory=TakeoffLanding)
+    along_wall: AlongWall = field(default_factory=AlongWall)
 
-    def trajectory(self) -> PeriodicDip | Hover | Step | Lissajous:
+    def trajectory(self) -> PeriodicDip | Hover | Step | Lissajous | TakeoffLanding | AlongWall:
         """The selected trajectory."""
         return getattr(self, self.kind)
 
@@ -170,6 +172,27 @@ REFERENCE_SPECS: dict[str, ParamSpec] = {
     "lissajous.frequency_hz": _nonneg("frequency per axis [Hz]", 10.0),
     "lissajous.phase_rad": _any("phase per axis [rad]", 2 * math.pi),
     "lissajous.yaw_rad": _any("heading [rad]", math.pi),
+    "takeoff_landing.x_m": _any("x position [m]"),
+    "takeoff_landing.y_m": _any("y position [m]"),
+    "takeoff_landing.ground_z_m": _any("standing height (gear over ground) [m]"),
+    "takeoff_landing.hover_z_m": _any("hover height [m]"),
+    "takeoff_landing.start_s": _nonneg("time on the ground before the climb [s]", 1e5),
+    "takeoff_landing.climb_s": _pos("quintic climb time [s]", 1e3),
+    "takeoff_landing.hover_s": _nonneg("hover time [s]", 1e5),
+    "takeoff_landing.descent_s": _pos("quintic descent time [s]", 1e3),
+    "takeoff_landing.yaw_rad": _any("heading [rad]", math.pi),
+    "along_wall.wall_point_m": _any("(x, y) of a point on the wall plane, world ENU [m]"),
+    "along_wall.wall_normal": ParamSpec("wall normal (x, y) into the free space [-]", low=-1.0,
+                                        high=1.0),
+    "along_wall.distance_m": _pos("centre distance from the wall [m]", 100.0),
+    "along_wall.distance_amplitude_m": _nonneg("distance swing [m]", 100.0),
+    "along_wall.distance_hz": _nonneg("distance swing frequency [Hz]", 10.0),
+    "along_wall.along_amplitude_m": _nonneg("excursion along the wall [m]", 100.0),
+    "along_wall.along_hz": _nonneg("along-wall frequency [Hz]", 10.0),
+    "along_wall.height_m": _any("centre height [m]"),
+    "along_wall.height_amplitude_m": _nonneg("height swing [m]", 100.0),
+    "along_wall.height_hz": _nonneg("height frequency [Hz]", 10.0),
+    "along_wall.yaw_rad": _any("heading [rad]", math.pi),
 }
 
 
@@ -199,6 +222,8 @@ def _check_controller(p: ControllerNodeParams) -> None:
     if dip.z_low_m >= dip.z_high_m:
         raise ParameterError("reference.periodic_dip.z_low_m: must be < z_high_m "
                              f"({dip.z_high_m:g})")
+    if math.hypot(*p.reference.along_wall.wall_normal) < 1e-6:
+        raise ParameterError("reference.along_wall.wall_normal: must not be the zero vector")
 
 
 @dataclass(frozen=True)
