@@ -172,23 +172,23 @@ def test_arm_disarm_surface_the_command_ack(pair):
     vehicle.command_results[400] = 4  # MAV_RESULT_FAILED, as ArduPilot before its EKF is ready
     vehicle.send("statustext", 3, b"PreArm: Need Alt Estimate")
     time.sleep(0.1)
-    ok, message = bridge.arm()
+    ok, message = bridge.commands.arm()
     assert not ok and "FAILED (result 4)" in message and "Need Alt Estimate" in message
     vehicle.command_results[400] = 0
-    assert bridge.arm() == (True, "arm: ACCEPTED")
+    assert bridge.commands.arm() == (True, "arm: ACCEPTED")
     arm = vehicle.messages("COMMAND_LONG")[-1]
     assert (arm.command, arm.param1, arm.target_system, arm.target_component) == (400, 1, 1, 1)
-    assert bridge.disarm()[0]
+    assert bridge.commands.disarm()[0]
     assert vehicle.messages("COMMAND_LONG")[-1].param1 == 0
 
 
 def test_px4_offboard_only_after_one_second_of_stream(pair):
     bridge, vehicle = pair
-    ok, message = bridge.start_offboard()
+    ok, message = bridge.commands.start_offboard()
     if not ok:  # the idle stream began < 1 s ago
         assert "stream" in message
         time.sleep(1.05)
-        ok, message = bridge.start_offboard()
+        ok, message = bridge.commands.start_offboard()
     assert ok, message
     mode = [m for m in vehicle.messages("COMMAND_LONG") if m.command == 176][-1]
     assert (mode.param1, mode.param2, mode.param3) == (1, 6, 0)  # custom, OFFBOARD main mode
@@ -199,11 +199,11 @@ def test_px4_offboard_only_after_one_second_of_stream(pair):
 def test_ardupilot_offboard_refused_while_guid_options_reads_thrust_as_climb_rate(pair):
     bridge, vehicle = pair
     vehicle.params["GUID_OPTIONS"] = 0.0
-    ok, message = bridge.start_offboard()
+    ok, message = bridge.commands.start_offboard()
     assert not ok and "GUID_OPTIONS" in message and "climb rate" in message
     assert not [m for m in vehicle.messages("COMMAND_LONG") if m.command == 176]
     vehicle.params["GUID_OPTIONS"] = 8.0
-    ok, message = bridge.start_offboard()
+    ok, message = bridge.commands.start_offboard()
     assert ok, message
     mode = [m for m in vehicle.messages("COMMAND_LONG") if m.command == 176][-1]
     assert (mode.param1, mode.param2) == (1, 20)  # GUIDED_NOGPS
@@ -215,7 +215,7 @@ def test_ardupilot_offboard_refused_while_guid_options_reads_thrust_as_climb_rat
 def test_ardupilot_guid_options_set_when_allowed(pair):
     bridge, vehicle = pair
     vehicle.params["GUID_OPTIONS"] = 1.0
-    ok, message = bridge.start_offboard()
+    ok, message = bridge.commands.start_offboard()
     assert ok, message
     sets = vehicle.messages("PARAM_SET")
     assert sets and sets[-1].param_id == "GUID_OPTIONS" and sets[-1].param_value == 9.0

@@ -1,5 +1,6 @@
 """The MAVLink bridge without ROS: controller commands → SET_ATTITUDE_TARGET, mocap → ODOMETRY,
-autopilot telemetry → callbacks, arming / offboard as blocking calls, failsafes.
+autopilot telemetry → callbacks, failsafes; arming and offboard (blocking calls answered by the
+autopilot) are :attr:`MavlinkBridge.commands` (:mod:`.vehicle_commands`).
 
 Threads: a *receiving* thread owns the link (receive, heartbeat supervision, reopen with
 back-off) and a *streaming* thread sends our HEARTBEAT at 1 Hz and keeps the setpoint stream at
@@ -38,15 +39,9 @@ import numpy as np
 from ..core.controllers.attitude_rate import AttitudeRateController, AttitudeRateParams
 from ..core.rotations import quat_to_euler_zyx
 from ..core.vehicle import VehicleParams
-from .autopilot import ARDUPILOT, PX4, AutopilotProfile, profile_named
+from .autopilot import AutopilotProfile, profile_named
 from .bridge_config import BridgeConfig
-from .commands import (
-    MAV_CMD_COMPONENT_ARM_DISARM,
-    MAV_CMD_DO_SET_MODE,
-    MAV_CMD_SET_MESSAGE_INTERVAL,
-    CommandResult,
-    Transactions,
-)
+from .commands import Transactions
 from .frames import attitude_enu_flu_to_ned_frd
 from .link import LinkCounters, MavlinkLink
 from .mocap import MocapSample, odometry_fields, sample_is_finite, vision_position_fields
@@ -62,6 +57,7 @@ from .setpoint import (
 )
 from .telemetry import RateMeter, VehicleOdometry, VehicleTelemetry
 from .thrust_model import ThrottleCounter
+from .vehicle_commands import VehicleCommands
 
 MAV_TYPE_ONBOARD_CONTROLLER = 18
 COMPONENT_TYPES = frozenset({5, 6, 18, 26, 27, 30, 31, 32, 33, 34, 36, 37, 38, 39, 40, 41, 42,
@@ -72,9 +68,6 @@ IMU, GPS, winch, illuminator, gripper): their HEARTBEATs never make the target, 
 carry the autopilot's MAV_AUTOPILOT (PX4's camera and gimbal components do)."""
 MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
-GUID_OPTIONS_THRUST_BIT = 8
-"""ArduPilot GUID_OPTIONS bit 3: "SetAttitudeTarget interprets Thrust As Thrust"."""
-TELEMETRY_IDS = {"ATTITUDE": 30, "LOCAL_POSITION_NED": 32, "SYS_STATUS": 1, "ODOMETRY": 331}
 HEARTBEAT_PERIOD_S = 1.0
 
 
@@ -149,7 +142,12 @@ class MavlinkBridge:
         gain = tuple(config.setpoint.body_rate_gain)
         self._rate_loop = AttitudeRateController([AttitudeRateParams(attitude_gain=gain)],
                                                  [VehicleParams()])
-        self._tx = Transactions(self.link.send, lambda: self.link.mav)
+        self.commands = VehicleCommands(
+            config, Transactions(self.link.send, lambda: self.link.mav), self.link,
+            vehicle=lambda: self._target, profile=self._profile,
+            stream_running_s=self._stream_running_s,
+            last_statustext=lambda: (self.telemetry.statustext[-1][1]
+                                     if self.telemetry.statustext else None))
         self._on_odometry = on_odometry
         self._on_statustext = on_statustext
         self._lock = threading.RLock()
@@ -168,7 +166,6 @@ class MavlinkBridge:
         self._commanded = False
         self._stale = False
         self._last_yaw_ned = 0.0
-        self._refused: dict[str, str] = {}
         self._problems: dict[str, str] = {}
         self._configure_pending = False
 
@@ -363,7 +360,7 @@ class MavlinkBridge:
                 backoff = self.config.connection.reconnect_min_s
             if self._configure_pending:
                 self._configure_pending = False
-                threading.Thread(target=self.configure_vehicle, name="mavlink-configure",
+                threading.Thread(target=self.commands.configure, name="mavlink-configure",
                                  daemon=True).start()
 
     def _needs_reopen(self, now: float, next_open: float) -> bool:
@@ -397,7 +394,7 @@ class MavlinkBridge:
         elif self._target is None or msg.get_srcSystem() != self._target[0]:
             return
         elif kind in ("COMMAND_ACK", "PARAM_VALUE"):
-            self._tx.deliver(msg)
+            self.commands.deliver(msg)
         elif kind == "ATTITUDE":
             self.telemetry.on_attitude(msg)
         elif kind == "LOCAL_POSITION_NED":
@@ -442,105 +439,15 @@ class MavlinkBridge:
         if odometry is not None and self._on_odometry is not None:
             self._on_odometry(odometry)
 
-    # --- vehicle configuration, modes, arming ------------------------------------------------
-
-    def configure_vehicle(self) -> None:
-        """Request the telemetry rates and set the EKF origin (after every link (re)gain)."""
-        target = self._target
-        if target is None:
-            return
-        for name, rate_hz in self.config.telemetry_rates_hz().items():
-            if rate_hz <= 0.0:
-                continue
-            result = self._tx.command(target, MAV_CMD_SET_MESSAGE_INTERVAL,
-                                      (float(TELEMETRY_IDS[name]), 1e6 / rate_hz),
-                                      self.config.ack_timeout_s, self.config.command_attempts)
-            if result.accepted:
-                self._refused.pop(name, None)
-            else:
-                self._refused[name] = result.describe()
-        origin = self.config.ekf_origin
-        if origin.enabled:
-            lat, lon, alt = origin.latitude_deg, origin.longitude_deg, origin.altitude_m
-            self.link.send(self.link.mav.set_gps_global_origin_encode(
-                target[0], round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
-                int(time.time() * 1e6)))
-
     def _profile(self) -> AutopilotProfile | None:
         return self._forced or self.telemetry.profile
 
-    def _command(self, command: int, params: tuple[float, ...]) -> CommandResult | str:
-        if self._target is None:
-            return "no vehicle heartbeat yet"
-        return self._tx.command(self._target, command, params, self.config.ack_timeout_s,
-                                self.config.command_attempts)
+    def _stream_running_s(self) -> float:
+        """How long the setpoint stream has run without a pause [s] (0 when it is stopped)."""
+        since = self._stream_since
+        return 0.0 if since is None else time.monotonic() - since
 
-    @staticmethod
-    def _answer(result: CommandResult | str, what: str) -> tuple[bool, str]:
-        if isinstance(result, str):
-            return False, f"{what}: {result}"
-        return result.accepted, f"{what}: {result.describe()}"
-
-    def arm(self) -> tuple[bool, str]:
-        """MAV_CMD_COMPONENT_ARM_DISARM(1); (accepted, what the ACK said)."""
-        result = self._answer(self._command(MAV_CMD_COMPONENT_ARM_DISARM, (1.0,)), "arm")
-        if not result[0] and self.telemetry.statustext:
-            return False, f"{result[1]}; vehicle says: {self.telemetry.statustext[-1][1]}"
-        return result
-
-    def disarm(self) -> tuple[bool, str]:
-        """MAV_CMD_COMPONENT_ARM_DISARM(0)."""
-        return self._answer(self._command(MAV_CMD_COMPONENT_ARM_DISARM, (0.0,)), "disarm")
-
-    def check_offboard_ready(self) -> str | None:
-        """Why offboard cannot be started now (None: it can). ArduPilot: GUID_OPTIONS bit 3
-        must make thrust mean thrust — set it if allowed, else refuse. PX4: the setpoint stream
-        must have run for ``offboard_stream_min_s``."""
-        profile = self._profile()
-        if self._target is None or profile is None:
-            return "no autopilot heartbeat yet"
-        if profile is ARDUPILOT:
-            return self._check_guid_options()
-        if profile is PX4:
-            since = self._stream_since
-            running = 0.0 if since is None else time.monotonic() - since
-            if running < self.config.offboard_stream_min_s:
-                return (f"PX4 needs the setpoint stream for {self.config.offboard_stream_min_s:g}"
-                        f" s before OFFBOARD; it has run {running:.2f} s")
-        return None
-
-    def _check_guid_options(self) -> str | None:
-        target = self._target
-        value = self._tx.read_param(target, "GUID_OPTIONS", self.config.ack_timeout_s,
-                                    self.config.command_attempts)
-        if value is None:
-            return "GUID_OPTIONS: no PARAM_VALUE answer; cannot confirm thrust semantics"
-        if int(value) & GUID_OPTIONS_THRUST_BIT:
-            self._problems.pop("guid_options", None)
-            return None
-        if not self.config.ardupilot_set_guid_options:
-            message = (f"ArduPilot GUID_OPTIONS = {int(value)} lacks bit 3 (8): it would read "
-                       "the thrust as a climb rate. Set GUID_OPTIONS |= 8 on the vehicle, or "
-                       "allow the bridge to with ardupilot.set_guid_options:=true")
-            self._problems["guid_options"] = message
-            return message
-        echoed = self._tx.set_param(target, "GUID_OPTIONS", int(value) | GUID_OPTIONS_THRUST_BIT,
-                                    timeout_s=self.config.ack_timeout_s,
-                                    attempts=self.config.command_attempts)
-        if echoed is None or not int(echoed) & GUID_OPTIONS_THRUST_BIT:
-            return f"GUID_OPTIONS: setting bit 3 failed (vehicle answered {echoed})"
-        self._problems.pop("guid_options", None)
-        return None
-
-    def start_offboard(self) -> tuple[bool, str]:
-        """Switch to the offboard mode (PX4 OFFBOARD, ArduPilot GUIDED_NOGPS) after the checks."""
-        why = self.check_offboard_ready()
-        if why is not None:
-            return False, f"offboard refused: {why}"
-        profile = self._profile()
-        params = profile.set_mode_params[profile.offboard_mode]
-        return self._answer(self._command(MAV_CMD_DO_SET_MODE, params),
-                            f"set mode {profile.offboard_mode}")
+    # --- automatic engagement ------------------------------------------------------------------
 
     def _auto_engage(self) -> None:
         """Optional sequence: wait for the vehicle, stream, offboard, arm (retrying the arm
@@ -548,7 +455,7 @@ class MavlinkBridge:
         if not self.wait_for_vehicle(self.config.auto_timeout_s) or not self._running:
             return
         deadline = time.monotonic() + self.config.auto_timeout_s
-        steps = [self.start_offboard, self.arm]
+        steps = [self.commands.start_offboard, self.commands.arm]
         while steps and self._running and time.monotonic() < deadline:
             ok, message = steps[0]()
             self._problems["engage"] = message
@@ -580,5 +487,6 @@ class MavlinkBridge:
             throttle_clipped_high=self.throttle.clipped_high,
             throttle_clipped_low=self.throttle.clipped_low, unpaired=self.pairer.unpaired,
             late=self.pairer.late, message_rates_hz=self.rates.rates_hz(now),
-            refused_intervals=dict(self._refused), problems=list(self._problems.values()),
+            refused_intervals=dict(self.commands.refused),
+            problems=[*self._problems.values(), *self.commands.problems.values()],
             last_statustext=last_text)

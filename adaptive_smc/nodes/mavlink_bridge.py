@@ -114,9 +114,9 @@ class MavlinkBridgeNode(Node):
         self.create_subscription(WrenchStamped, "cmd/wrench", self._on_wrench, 10)
         if config.mocap.enabled:
             self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
-        self._service_host = _ServiceHost(self, {"arm": self._bridge.arm,
-                                             "disarm": self._bridge.disarm,
-                                             "start_offboard": self._bridge.start_offboard})
+        commands = self._bridge.commands
+        self._service_host = _ServiceHost(self, {"arm": commands.arm, "disarm": commands.disarm,
+                                                 "start_offboard": commands.start_offboard})
         self.create_timer(0.5, self._publish_state)
         self.create_timer(1.0, self._publish_diagnostics)
         self._bridge.start()

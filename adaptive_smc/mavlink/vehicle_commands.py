@@ -1,0 +1,161 @@
+"""What the bridge asks of the autopilot and waits for: arming, the offboard mode, vehicle set-up.
+
+Each call sends and blocks until the autopilot answers (COMMAND_ACK, PARAM_VALUE) or the retries
+run out (:class:`~.commands.Transactions`); the answer comes back as ``(accepted, message)``
+with the MAV_RESULT by name, so a ROS service can hand it to the operator unchanged.
+
+The autopilots' rules before offboard control (docs/mavlink.md, "traps"):
+
+* ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate unless ``GUID_OPTIONS`` bit 3 (8)
+  is set (ArduCopter ``GUID_OPTIONS`` documentation: "SetAttitudeTarget interprets Thrust As
+  Thrust"): it is read, and set only when the configuration allows it;
+* PX4 switches to OFFBOARD only while a setpoint stream is running (PX4 user guide, "Offboard
+  Mode": "must be already receiving a stream of target setpoints"): the stream must have run
+  ``offboard_stream_min_s``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from .autopilot import ARDUPILOT, PX4, AutopilotProfile
+from .bridge_config import BridgeConfig
+from .commands import (
+    MAV_CMD_COMPONENT_ARM_DISARM,
+    MAV_CMD_DO_SET_MODE,
+    MAV_CMD_SET_MESSAGE_INTERVAL,
+    CommandResult,
+    Transactions,
+)
+from .link import MavlinkLink
+
+GUID_OPTIONS_THRUST_BIT = 8
+"""ArduPilot GUID_OPTIONS bit 3: "SetAttitudeTarget interprets Thrust As Thrust"."""
+TELEMETRY_IDS = {"ATTITUDE": 30, "LOCAL_POSITION_NED": 32, "SYS_STATUS": 1, "ODOMETRY": 331}
+"""MAVLink message ids of the telemetry whose rates are requested."""
+
+
+class VehicleCommands:
+    """Arming, offboard and set-up requests for one vehicle (see the module docstring).
+
+    Args:
+        config: the bridge configuration (timeouts, attempts, rates, origin, permissions).
+        transactions: the pending-answer table the receiving thread delivers into.
+        link: the link (for the unanswered SET_GPS_GLOBAL_ORIGIN).
+        vehicle: the target (system, component), None before its first HEARTBEAT.
+        profile: the autopilot, None before it is known.
+        stream_running_s: how long the setpoint stream has run without a pause [s].
+        last_statustext: the vehicle's last STATUSTEXT (None: none yet).
+    """
+
+    def __init__(self, config: BridgeConfig, transactions: Transactions, link: MavlinkLink,
+                 vehicle: Callable[[], tuple[int, int] | None],
+                 profile: Callable[[], AutopilotProfile | None],
+                 stream_running_s: Callable[[], float],
+                 last_statustext: Callable[[], str | None]) -> None:
+        self.config = config
+        self._tx = transactions
+        self._link = link
+        self._vehicle = vehicle
+        self._profile = profile
+        self._stream_running_s = stream_running_s
+        self._last_statustext = last_statustext
+        self.refused: dict[str, str] = {}
+        """Telemetry message → how its interval request was answered, when not ACCEPTED."""
+        self.problems: dict[str, str] = {}
+        """Standing reasons offboard control is not possible (for /diagnostics)."""
+
+    def deliver(self, msg) -> None:
+        """A COMMAND_ACK or PARAM_VALUE from the vehicle (receiving thread)."""
+        self._tx.deliver(msg)
+
+    def configure(self) -> None:
+        """Request the telemetry rates and set the EKF origin (after every link (re)gain)."""
+        target = self._vehicle()
+        if target is None:
+            return
+        for name, rate_hz in self.config.telemetry_rates_hz().items():
+            result = self._tx.command(target, MAV_CMD_SET_MESSAGE_INTERVAL,
+                                      (float(TELEMETRY_IDS[name]), 1e6 / rate_hz),
+                                      self.config.ack_timeout_s, self.config.command_attempts)
+            if result.accepted:
+                self.refused.pop(name, None)
+            else:
+                self.refused[name] = result.describe()
+        origin = self.config.ekf_origin
+        if origin.enabled:
+            self._link.send(self._link.mav.set_gps_global_origin_encode(
+                target[0], round(origin.latitude_deg * 1e7), round(origin.longitude_deg * 1e7),
+                round(origin.altitude_m * 1000), int(time.time() * 1e6)))
+
+    def _command(self, command: int, params: tuple[float, ...]) -> CommandResult | str:
+        target = self._vehicle()
+        if target is None:
+            return "no vehicle heartbeat yet"
+        return self._tx.command(target, command, params, self.config.ack_timeout_s,
+                                self.config.command_attempts)
+
+    @staticmethod
+    def _answer(result: CommandResult | str, what: str) -> tuple[bool, str]:
+        if isinstance(result, str):
+            return False, f"{what}: {result}"
+        return result.accepted, f"{what}: {result.describe()}"
+
+    def arm(self) -> tuple[bool, str]:
+        """MAV_CMD_COMPONENT_ARM_DISARM(1); a refusal carries the vehicle's last STATUSTEXT."""
+        ok, message = self._answer(self._command(MAV_CMD_COMPONENT_ARM_DISARM, (1.0,)), "arm")
+        text = self._last_statustext()
+        if not ok and text:
+            return False, f"{message}; vehicle says: {text}"
+        return ok, message
+
+    def disarm(self) -> tuple[bool, str]:
+        """MAV_CMD_COMPONENT_ARM_DISARM(0)."""
+        return self._answer(self._command(MAV_CMD_COMPONENT_ARM_DISARM, (0.0,)), "disarm")
+
+    def check_offboard_ready(self) -> str | None:
+        """Why offboard cannot be started now (None: it can)."""
+        profile = self._profile()
+        if self._vehicle() is None or profile is None:
+            return "no autopilot heartbeat yet"
+        if profile is ARDUPILOT:
+            return self._check_guid_options()
+        running = self._stream_running_s()
+        if profile is PX4 and running < self.config.offboard_stream_min_s:
+            return (f"PX4 needs the setpoint stream for {self.config.offboard_stream_min_s:g} s "
+                    f"before OFFBOARD; it has run {running:.2f} s")
+        return None
+
+    def _check_guid_options(self) -> str | None:
+        target = self._vehicle()
+        value = self._tx.read_param(target, "GUID_OPTIONS", self.config.ack_timeout_s,
+                                    self.config.command_attempts)
+        if value is None:
+            return "GUID_OPTIONS: no PARAM_VALUE answer; cannot confirm thrust semantics"
+        if int(value) & GUID_OPTIONS_THRUST_BIT:
+            self.problems.pop("guid_options", None)
+            return None
+        if not self.config.ardupilot_set_guid_options:
+            message = (f"ArduPilot GUID_OPTIONS = {int(value)} lacks bit 3 (8): it would read "
+                       "the thrust as a climb rate. Set GUID_OPTIONS |= 8 on the vehicle, or "
+                       "allow the bridge to with ardupilot_set_guid_options:=true")
+            self.problems["guid_options"] = message
+            return message
+        echoed = self._tx.set_param(target, "GUID_OPTIONS", int(value) | GUID_OPTIONS_THRUST_BIT,
+                                    timeout_s=self.config.ack_timeout_s,
+                                    attempts=self.config.command_attempts)
+        if echoed is None or not int(echoed) & GUID_OPTIONS_THRUST_BIT:
+            return f"GUID_OPTIONS: setting bit 3 failed (vehicle answered {echoed})"
+        self.problems.pop("guid_options", None)
+        return None
+
+    def start_offboard(self) -> tuple[bool, str]:
+        """Switch to the offboard mode (PX4 OFFBOARD, ArduPilot GUIDED_NOGPS) after the checks."""
+        why = self.check_offboard_ready()
+        if why is not None:
+            return False, f"offboard refused: {why}"
+        profile = self._profile()
+        params = profile.set_mode_params[profile.offboard_mode]
+        return self._answer(self._command(MAV_CMD_DO_SET_MODE, params),
+                            f"set mode {profile.offboard_mode}")
