@@ -223,6 +223,8 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (also used to render ``--help`` in the docs)."""
+    from .mavlink.double_params import AUTOPILOTS
+
     parser = _Parser(prog="adaptive-smc", description=__doc__.split("\n\n")[0],
                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
@@ -272,7 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="lockstep: sim time, plant waits for each command, real-time pace "
                           "(default); fast: the same, unpaced; realtime: wall clock (the "
                           "default and the only choice with --via-mavlink)")
-    fly.add_argument("--via-mavlink", choices=("px4", "ardupilot"), default=None,
+    fly.add_argument("--via-mavlink", choices=AUTOPILOTS, default=None,
                      metavar="AUTOPILOT",
                      help="px4 or ardupilot: the plant acts as that autopilot over MAVLink "
                           "(UDP on 127.0.0.1) and the mavlink_bridge node flies it; the flight "

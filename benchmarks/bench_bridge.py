@@ -37,7 +37,6 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "test"))
 os.environ.setdefault("MAVLINK20", "1")
 
-from mavlink_endpoint import free_udp_port  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 from ros_harness import (  # noqa: E402
     NodeLauncher,
@@ -48,6 +47,8 @@ from ros_harness import (  # noqa: E402
     session_domain_id,
     wait_until,
 )
+
+from adaptive_smc.live.fly import free_loopback_port  # noqa: E402
 
 MAX_THRUST_N = 18.0
 BASE_THRUST_N = 5.0
@@ -175,7 +176,7 @@ def main() -> int:
             k = 0
             for _ in range(args.rounds):
                 for name in results:
-                    port = free_udp_port()
+                    port = free_loopback_port()
                     if name == "mavlink_echo":
                         receiver = Receiver(f"udpin:127.0.0.1:{port}", heartbeat=False)
                         node = launcher.start_command(name, [

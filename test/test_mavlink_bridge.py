@@ -17,10 +17,9 @@ import pytest
 from mavlink_endpoint import (
     MAV_AUTOPILOT_ARDUPILOTMEGA,
     ScriptedAutopilot,
-    free_tcp_port,
-    free_udp_port,
 )
 
+from adaptive_smc.live.fly import free_loopback_port
 from adaptive_smc.mavlink.bridge import MavlinkBridge
 from adaptive_smc.mavlink.bridge_config import (
     BridgeConfig,
@@ -48,7 +47,7 @@ def _config(url: str, **changes) -> BridgeConfig:
 def pair(request):
     """(bridge, scripted autopilot) on a fresh UDP port; kwargs via indirect parametrize."""
     options = getattr(request, "param", {})
-    port = free_udp_port()
+    port = free_loopback_port()
     bridge = MavlinkBridge(_config(f"udpin:127.0.0.1:{port}", **options.get("config", {})))
     bridge.start()
     vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}", **options.get("vehicle", {}))
@@ -240,7 +239,7 @@ def test_mocap_forwarded_as_odometry_in_ned_frd(pair):
 
 
 def test_telemetry_becomes_enu_flu_odometry():
-    port = free_udp_port()
+    port = free_loopback_port()
     received = []
     bridge = MavlinkBridge(_config(f"udpin:127.0.0.1:{port}"), on_odometry=received.append)
     bridge.start()
@@ -265,7 +264,7 @@ def test_telemetry_becomes_enu_flu_odometry():
 
 
 def test_message_intervals_requested_and_refusals_reported():
-    port = free_udp_port()
+    port = free_loopback_port()
     config = dataclasses.replace(_config(f"udpin:127.0.0.1:{port}"),
                                  telemetry=TelemetryParams(attitude_rate_hz=50.0,
                                                            local_position_rate_hz=25.0,
@@ -302,7 +301,7 @@ def test_heartbeat_loss_reported_and_link_reopened_then_recovered(pair):
 
 
 def test_tcp_link_reconnects_after_the_server_restarts():
-    port = free_tcp_port()
+    port = free_loopback_port(socket.SOCK_STREAM)
     server = ScriptedAutopilot(f"tcpin:127.0.0.1:{port}")
     bridge = MavlinkBridge(_config(f"tcp:127.0.0.1:{port}"))
     bridge.start()
@@ -342,7 +341,7 @@ KEY = signing_key("correct horse battery staple")
 @pytest.mark.parametrize("vehicle_key,accepted", [(KEY, True), (None, False),
                                                   (signing_key("wrong"), False)])
 def test_signing_accepts_only_correctly_signed_messages(vehicle_key, accepted):
-    port = free_udp_port()
+    port = free_loopback_port()
     config = _config(f"udpin:127.0.0.1:{port}",
                      signing=SigningParams(key="correct horse battery staple"))
     bridge = MavlinkBridge(config)
@@ -404,7 +403,7 @@ def test_component_heartbeats_never_become_the_target():
     heard first must not be taken for the autopilot."""
     from pymavlink import mavutil
 
-    port = free_udp_port()
+    port = free_loopback_port()
     bridge = MavlinkBridge(_config(f"udpin:127.0.0.1:{port}"))
     bridge.start()
     camera = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1,

@@ -14,7 +14,7 @@ pytest.importorskip("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import QuaternionStamped, WrenchStamped
-from mavlink_endpoint import ScriptedAutopilot, free_udp_port
+from mavlink_endpoint import ScriptedAutopilot
 from nav_msgs.msg import Odometry
 from ros_harness import (
     NodeLauncher,
@@ -25,12 +25,14 @@ from ros_harness import (
     wait_until,
 )
 
+from adaptive_smc.live.fly import free_loopback_port
+
 pytestmark = [pytest.mark.ros, pytest.mark.mavlink]
 
 
 @pytest.fixture
 def bridge_and_vehicle(node_launcher: NodeLauncher):
-    port = free_udp_port()
+    port = free_loopback_port()
     node = node_launcher.start("mavlink_bridge", "-p", f"connection.url:=udpin:127.0.0.1:{port}",
                                "-p", "connection.heartbeat_timeout_s:=1.0",
                                "-p", "ack_timeout_s:=0.3", params_file=None)

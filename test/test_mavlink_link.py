@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import os
+import socket
 import time
 
 import pytest
-from mavlink_endpoint import free_tcp_port
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 
+from adaptive_smc.live.fly import free_loopback_port
 from adaptive_smc.mavlink.link import MavlinkLink
 
 pytestmark = pytest.mark.mavlink
@@ -26,7 +27,7 @@ def _receive_for(link: MavlinkLink, seconds: float) -> list:
 def test_tcp_server_link_accepts_clients_one_after_another():
     """The first receive after a client connected used to raise "peer closed the connection"
     (the accept reads no data), and an orderly client close left the server deaf."""
-    port = free_tcp_port()
+    port = free_loopback_port(socket.SOCK_STREAM)
     server = MavlinkLink(f"tcpin:127.0.0.1:{port}", 1, 1)
     server.open()
     try:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-import socket
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -26,6 +25,7 @@ from pymavlink import mavutil
 
 from adaptive_smc.core.plant.simulator import PlantParams
 from adaptive_smc.core.vehicle import GRAVITY_MPS2
+from adaptive_smc.live.fly import free_loopback_port
 from adaptive_smc.mavlink.double_params import VehicleDoubleParams, thrust_model
 from adaptive_smc.mavlink.double_runner import DoubleRunner
 from adaptive_smc.mavlink.double_setpoint import read_ardupilot, read_px4
@@ -50,12 +50,6 @@ HOVER_THROTTLE = PlantParams().vehicle.hover_thrust_n / 18.0   # linear 18 N pro
 def level_q(yaw_ned: float = 0.0) -> list[float]:
     """NED←FRD quaternion [w, x, y, z] of a level vehicle heading ``yaw_ned``."""
     return [math.cos(yaw_ned / 2), 0.0, 0.0, math.sin(yaw_ned / 2)]
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Endpoint:
@@ -127,7 +121,7 @@ class Endpoint:
 def double(autopilot: str, plant: PlantParams | None = None,
            **overrides) -> Iterator[tuple[DoubleRunner, Endpoint]]:
     """The double (fast delays) and an endpoint that has heard its first HEARTBEAT."""
-    port = free_udp_port()
+    port = free_loopback_port()
     created = time.monotonic()
     endpoint = Endpoint(port)
     params = VehicleDoubleParams(url=f"udpout:127.0.0.1:{port}", autopilot=autopilot,
@@ -495,7 +489,7 @@ def test_plant_node_in_mavlink_mode_holds_until_engaged_then_publishes_odometry(
     from nav_msgs.msg import Odometry
     from ros_harness import CASE3, diagnostic_status, diagnostic_values, sensor_qos
 
-    port = free_udp_port()
+    port = free_loopback_port()
     gcs = Endpoint(port)
     try:
         odom = ros_client.subscribe(Odometry, "odom", sensor_qos())

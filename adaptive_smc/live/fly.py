@@ -35,11 +35,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..bag.topics import INFO_TOPIC, RECORDED_TOPICS
+from ..mavlink.double_params import AUTOPILOTS
 from ..params.case_file import FlightCase
 from ..resources import config_dir
 
 MODES = ("lockstep", "fast", "realtime")
-AUTOPILOTS = ("px4", "ardupilot")
 FLIGHT_TOPICS = (*RECORDED_TOPICS, INFO_TOPIC)
 STOP_MARGIN_S = 0.2
 """Flown past the requested duration so the bag surely covers it (messages in flight)."""
@@ -82,9 +82,10 @@ def _node(module: str, args: list[str], env: dict[str, str], log: Path) -> subpr
                              *args], env=env, stdout=handle, stderr=subprocess.STDOUT)
 
 
-def free_udp_port() -> int:
-    """A UDP port of 127.0.0.1 free right now (for the MAVLink link of one flight)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+def free_loopback_port(kind: int = socket.SOCK_DGRAM) -> int:
+    """A port of 127.0.0.1 free right now: UDP (``socket.SOCK_DGRAM``, the MAVLink link of one
+    flight) or TCP (``socket.SOCK_STREAM``)."""
+    with socket.socket(socket.AF_INET, kind) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 
@@ -101,7 +102,7 @@ def start_nodes(case: FlightCase, bag: Path, mode: str, seed: int, env: dict[str
     port = 0
     if via_mavlink is not None:
         overlay = ["--params-file", str(mavlink_overlay(via_mavlink))]
-        port = free_udp_port()
+        port = free_loopback_port()
     sim = mode in ("lockstep", "fast")
     clock = ["-p", "use_sim_time:=true"] if sim else []
     plant_args = [*params, *overlay, "-p", f"seed:={seed}",

@@ -18,9 +18,11 @@ import dataclasses
 from dataclasses import dataclass
 
 from ..core.vehicle import VehicleParams
+from .autopilot import PROFILES
 from .thrust_model import ThrustModel
 
-AUTOPILOTS = ("px4", "ardupilot")
+AUTOPILOTS = tuple(PROFILES)
+"""The autopilots the double can imitate: every profile of :mod:`.autopilot`."""
 
 
 @dataclass(frozen=True)
