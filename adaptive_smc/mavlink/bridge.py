@@ -146,8 +146,7 @@ class MavlinkBridge:
             config, Transactions(self.link.send, lambda: self.link.mav), self.link,
             vehicle=lambda: self._target, profile=self._profile,
             stream_running_s=self._stream_running_s,
-            last_statustext=lambda: (self.telemetry.statustext[-1][1]
-                                     if self.telemetry.statustext else None))
+            last_statustext=lambda: self.telemetry.last_statustext)
         self._on_odometry = on_odometry
         self._on_statustext = on_statustext
         self._lock = threading.RLock()
@@ -165,7 +164,6 @@ class MavlinkBridge:
         self._stream_since: float | None = None
         self._commanded = False
         self._stale = False
-        self._last_yaw_ned = 0.0
         self._problems: dict[str, str] = {}
         self._configure_pending = False
 
@@ -221,8 +219,7 @@ class MavlinkBridge:
             self._last_target = target
             self._last_command_s = time.monotonic()
             self._commanded = True
-            if self._stale:
-                self._stale = False
+            self._stale = False
             self._send_setpoint(target)
 
     def _target_for(self, pair: PairedCommand) -> AttitudeTarget:
@@ -267,14 +264,11 @@ class MavlinkBridge:
     def _send_setpoint(self, target: AttitudeTarget) -> None:
         if self._target is None or not self.link.is_open:
             return
-        w, x, y, z = target.q_wxyz
-        if not target.type_mask & ATTITUDE_IGNORE:  # ZYX yaw of the NED←FRD attitude
-            self._last_yaw_ned = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
         try:
             msg = self.link.mav.set_attitude_target_encode(
                 int((time.monotonic() - self._t0) * 1000) & 0xFFFFFFFF, self._target[0],
-                self._target[1], target.type_mask, [w, x, y, z], *target.body_rates_frd_radps,
-                target.throttle)
+                self._target[1], target.type_mask, list(target.q_wxyz),
+                *target.body_rates_frd_radps, target.throttle)
         except ConnectionError:
             return
         if self.link.send(msg):
@@ -282,11 +276,16 @@ class MavlinkBridge:
             self._last_sent_s = time.monotonic()
 
     def _level_target(self, throttle: float) -> AttitudeTarget:
-        """A level attitude at the vehicle's (or the last commanded) heading."""
+        """A level attitude at the vehicle's heading, else the last commanded one, else north."""
         current = self.telemetry.attitude_enu_flu_wxyz
-        yaw_ned = (float(quat_to_euler_zyx(attitude_enu_flu_to_ned_frd(current))[2])
-                   if current is not None else self._last_yaw_ned)
-        half = 0.5 * yaw_ned
+        last = self._last_target
+        if current is not None:
+            q_ned = attitude_enu_flu_to_ned_frd(current)
+        elif last is not None and not last.type_mask & ATTITUDE_IGNORE:
+            q_ned = np.array(last.q_wxyz)
+        else:
+            q_ned = np.array([1.0, 0.0, 0.0, 0.0])
+        half = 0.5 * float(quat_to_euler_zyx(q_ned)[2])
         return AttitudeTarget(RATES_IGNORE, (math.cos(half), 0.0, 0.0, math.sin(half)),
                               (0.0, 0.0, 0.0), throttle, False)
 
@@ -476,7 +475,6 @@ class MavlinkBridge:
         stream = self.stream_state(now)
         if stream == "stale":
             stream += " (stopped)" if self.config.setpoint.stale_action == "stop" else " (hold)"
-        last_text = self.telemetry.statustext[-1][1] if self.telemetry.statustext else ""
         return BridgeStatus(
             link=self._link_state, heartbeat_age_s=age, target=self._target,
             autopilot=profile.name if profile else "unknown", mode=self.telemetry.mode,
@@ -489,4 +487,4 @@ class MavlinkBridge:
             late=self.pairer.late, message_rates_hz=self.rates.rates_hz(now),
             refused_intervals=dict(self.commands.refused),
             problems=[*self._problems.values(), *self.commands.problems.values()],
-            last_statustext=last_text)
+            last_statustext=self.telemetry.last_statustext or "")

@@ -89,28 +89,25 @@ class Transactions:
     def read_param(self, target: tuple[int, int], name: str, timeout_s: float = 1.0,
                    attempts: int = 3) -> float | None:
         """PARAM_REQUEST_READ ``name``; its PARAM_VALUE's value, or None when none came."""
-        for _ in range(attempts):
-            with self._cond:
-                self._params.pop(name, None)
-            self._send(self._mav().param_request_read_encode(target[0], target[1],
-                                                             name.encode(), -1))
-            value = self._wait(lambda: self._params.get(name), timeout_s)
-            if value is not None:
-                return value
-        return None
+        return self._param_exchange(name, lambda mav: mav.param_request_read_encode(
+            target[0], target[1], name.encode(), -1), timeout_s, attempts)
 
     def set_param(self, target: tuple[int, int], name: str, value: float,
                   param_type: int = MAV_PARAM_TYPE_INT32, timeout_s: float = 1.0,
                   attempts: int = 3) -> float | None:
         """PARAM_SET ``name``; the value the autopilot echoes in PARAM_VALUE (None: no echo)."""
+        return self._param_exchange(name, lambda mav: mav.param_set_encode(
+            target[0], target[1], name.encode(), float(value), param_type), timeout_s, attempts)
+
+    def _param_exchange(self, name: str, encode, timeout_s: float, attempts: int) -> float | None:
+        """Send ``encode(mav)`` until a PARAM_VALUE for ``name`` answers; its value or None."""
         for _ in range(attempts):
             with self._cond:
                 self._params.pop(name, None)
-            self._send(self._mav().param_set_encode(target[0], target[1], name.encode(),
-                                                    float(value), param_type))
-            echoed = self._wait(lambda: self._params.get(name), timeout_s)
-            if echoed is not None:
-                return echoed
+            self._send(encode(self._mav()))
+            value = self._wait(lambda: self._params.get(name), timeout_s)
+            if value is not None:
+                return value
         return None
 
     def _wait(self, get, timeout_s: float):

@@ -214,14 +214,11 @@ class MavlinkLink:
     def open(self) -> None:
         """Open (or reopen) the connection. Raises OSError when it cannot be opened."""
         self.close()
-        kwargs = {"source_system": self.source_system, "source_component": self.source_component,
-                  "autoreconnect": False}
-        if self.url.startswith("tcp:"):
-            kwargs["retries"] = 0
-        if not self.url.startswith(_NETWORK_PREFIXES):
+        kwargs = {"source_system": self.source_system, "source_component": self.source_component}
+        if self.url.startswith("tcp:"):  # one attempt; reconnecting is the caller's back-off
+            kwargs.update(retries=0, autoreconnect=False)
+        elif not self.url.startswith(_NETWORK_PREFIXES):
             kwargs["baud"] = self.baud
-        if not self.url.startswith("tcp:"):
-            kwargs.pop("autoreconnect")
         conn = mavutil.mavlink_connection(self.url, **kwargs)
         conn.mav.robust_parsing = True
         if self.signing is not None:

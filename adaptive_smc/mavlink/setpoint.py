@@ -83,7 +83,7 @@ def attitude_target(q_enu_flu_wxyz, thrust_n: float, counter: ThrottleCounter,
     q = np.asarray(q_enu_flu_wxyz, dtype=float)
     if q.shape != (4,) or not np.all(np.isfinite(q)):
         raise CommandError(f"attitude quaternion {q.tolist()} is not 4 finite numbers")
-    q_ned = _unit(attitude_enu_flu_to_ned_frd(_unit(q)))
+    q_ned = _unit(attitude_enu_flu_to_ned_frd(q))  # the map keeps the norm: normalise once
     throttle, clipped = _throttle(counter, thrust_n, voltage_v)
     return AttitudeTarget(RATES_IGNORE, q_ned, (0.0, 0.0, 0.0), throttle, clipped)
 

@@ -104,6 +104,11 @@ class VehicleTelemetry:
                 else f"custom {self.custom_mode}")
 
     @property
+    def last_statustext(self) -> str | None:
+        """The newest STATUSTEXT's text (None before one arrived)."""
+        return self.statustext[-1][1] if self.statustext else None
+
+    @property
     def in_offboard(self) -> bool:
         """Whether the vehicle is in the mode attitude targets are flown in."""
         return (self.profile is not None and self.custom_mode is not None
