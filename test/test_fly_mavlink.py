@@ -5,17 +5,26 @@ Judged like a researcher would: the recorded bag's tracking error against the di
 (no-MAVLink, headless) run of the same case and seed. Over MAVLink only the attitude reference
 and the thrust reach the vehicle — its own attitude controller replaces the ASMC's torques, and
 the loop runs on the wall clock with real latency — so the two flights are not identical; the
-stated margin is 15 % per axis on the error 1-norm (measured: 1–3 %).
+stated margin is 15 % per axis on the error 1-norm (measured: 1–4 % on an idle machine).
+
+A flight in which the plant could not hold real time is not a measurement of the MAVLink path:
+an odometry gap longer than the controller's ``odom_timeout_s`` puts the controller into its
+failsafe (seen once in CI: a 0.34 s stall of the plant right after engagement, y +18 %). Such a
+flight — detected from the bag's odometry stamps, independently of the tracking error — is flown
+once more, and the second flight must be valid; every assertion applies to the valid flight.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from adaptive_smc.bag import read_flight_bag
@@ -29,6 +38,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "config" / "case3_wall_adaptive.yaml"
 DURATION_S = 12.0
 MARGIN = 0.15
+ODOM_TIMEOUT_S = 0.1
+"""The controller's default ``odom_timeout_s``: a longer odometry gap means the plant stalled."""
 
 
 @pytest.fixture(scope="module")
@@ -44,12 +55,24 @@ def _fly(out: Path, autopilot: str, domain: int) -> subprocess.CompletedProcess:
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
 
 
+def _longest_odometry_gap_s(out: Path) -> float:
+    stamps = read_flight_bag(out / "bag").stamp_ns
+    return float(np.diff(stamps).max()) * 1e-9 if len(stamps) > 1 else math.inf
+
+
 @pytest.mark.parametrize("autopilot,domain_offset", [("px4", 140), ("ardupilot", 160)])
 def test_case3_over_mavlink_tracks_within_the_margin_of_the_direct_run(
         tmp_path: Path, direct_run, autopilot: str, domain_offset: int):
-    out = tmp_path / autopilot
-    result = _fly(out, autopilot, os.getpid() % 20 + domain_offset)
-    assert result.returncode == 0, result.stderr[-3000:]
+    for attempt in (1, 2):
+        out = tmp_path / f"{autopilot}-{attempt}"
+        result = _fly(out, autopilot, os.getpid() % 20 + domain_offset)
+        assert result.returncode == 0, result.stderr[-3000:]
+        gap_s = _longest_odometry_gap_s(out)
+        if gap_s <= ODOM_TIMEOUT_S:
+            break
+        warnings.warn(f"flight {attempt}: the plant stalled {gap_s:.3f} s (not real time)",
+                      stacklevel=1)
+    assert gap_s <= ODOM_TIMEOUT_S, f"the plant could not hold real time twice ({gap_s:.3f} s)"
     logs = {p.stem: p.read_text() for p in (out / "logs").glob("*.log")}
     assert set(logs) == {"plant", "controller", "mavlink_bridge", "recorder"}
     assert not any("Traceback" in text for text in logs.values())
