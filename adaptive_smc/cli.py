@@ -223,7 +223,7 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (also used to render ``--help`` in the docs)."""
-    from .mavlink.double_params import AUTOPILOTS
+    from .mavlink.double.params import AUTOPILOTS
 
     parser = _Parser(prog="adaptive-smc", description=__doc__.split("\n\n")[0],
                      formatter_class=argparse.RawDescriptionHelpFormatter)

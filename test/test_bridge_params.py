@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from adaptive_smc.mavlink.bridge_config import BridgeConfig
+from adaptive_smc.mavlink.bridge.config import BridgeConfig
 from adaptive_smc.params.bridge import BRIDGE_SCHEMA
 from adaptive_smc.params.nodes import CONTROLLER_SCHEMA, PLANT_SCHEMA, NodeSchema
 from adaptive_smc.params.schema import (

@@ -21,15 +21,15 @@ from mavlink_endpoint import (
 
 from adaptive_smc.live.fly import free_loopback_port
 from adaptive_smc.mavlink.bridge import MavlinkBridge
-from adaptive_smc.mavlink.bridge_config import (
+from adaptive_smc.mavlink.bridge.config import (
     BridgeConfig,
     ConnectionParams,
     SetpointParams,
     SigningParams,
     TelemetryParams,
 )
+from adaptive_smc.mavlink.bridge.mocap import MocapSample
 from adaptive_smc.mavlink.link import signing_key
-from adaptive_smc.mavlink.mocap import MocapSample
 
 pytestmark = pytest.mark.mavlink
 

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from adaptive_smc.mavlink.setpoint import (
+from adaptive_smc.mavlink.bridge.setpoint import (
     RATES_IGNORE,
     CommandError,
     CommandPairer,

@@ -1,4 +1,4 @@
-"""The MAVLink vehicle double (adaptive_smc.mavlink.vehicle_double) on the wire.
+"""The MAVLink vehicle double (adaptive_smc.mavlink.double.vehicle_double) on the wire.
 
 Each flight test runs the double and the simulated plant in real time (DoubleRunner) and talks
 to it from an independent pymavlink endpoint (udpin on a free loopback port, system 255,
@@ -26,10 +26,10 @@ from pymavlink import mavutil
 from adaptive_smc.core.plant.simulator import PlantParams
 from adaptive_smc.core.vehicle import GRAVITY_MPS2
 from adaptive_smc.live.fly import free_loopback_port
-from adaptive_smc.mavlink.double_params import VehicleDoubleParams, thrust_model
-from adaptive_smc.mavlink.double_runner import DoubleRunner
-from adaptive_smc.mavlink.double_setpoint import read_ardupilot, read_px4
-from adaptive_smc.mavlink.double_telemetry import TelemetrySchedule
+from adaptive_smc.mavlink.double.params import VehicleDoubleParams, thrust_model
+from adaptive_smc.mavlink.double.runner import DoubleRunner
+from adaptive_smc.mavlink.double.setpoint import read_ardupilot, read_px4
+from adaptive_smc.mavlink.double.telemetry import TelemetrySchedule
 from adaptive_smc.params.case_file import load_case
 from adaptive_smc.params.schema import ParameterError, coerce, missing_specs
 from adaptive_smc.params.vehicle_double import VEHICLE_DOUBLE_SCHEMA

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..bag.topics import INFO_TOPIC, RECORDED_TOPICS
-from ..mavlink.double_params import AUTOPILOTS
+from ..mavlink.double.params import AUTOPILOTS
 from ..params.case_file import FlightCase
 from ..resources import config_dir
 

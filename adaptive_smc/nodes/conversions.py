@@ -19,7 +19,7 @@ from nav_msgs.msg import Odometry
 from ..core.controllers.interface import VehicleState
 from ..core.plant.sensors import Odometry as OdometrySample
 from ..core.rotations import quat_to_matrix
-from ..mavlink.mocap import MocapSample
+from ..mavlink.bridge.mocap import MocapSample
 
 WORLD_FRAME = "world"
 BODY_FRAME = "base_link"

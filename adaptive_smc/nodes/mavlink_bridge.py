@@ -30,7 +30,7 @@ from std_srvs.srv import Trigger
 
 from ..core.plant.sensors import Odometry as OdometrySample
 from ..mavlink.bridge import BridgeStatus, MavlinkBridge
-from ..mavlink.telemetry import VehicleOdometry
+from ..mavlink.bridge.telemetry import VehicleOdometry
 from ..params.bridge import BRIDGE_SCHEMA
 from .conversions import mocap_sample, odometry_msg, stamp_ns, time_msg
 from .ros_params import SchemaParameters

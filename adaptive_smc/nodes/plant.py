@@ -20,7 +20,7 @@ Clock (``clock.mode``):
 Rotor commands (``command.source``):
 
 * ``ros`` — from ``cmd/wrench``;
-* ``mavlink`` — from the MAVLink vehicle double (:mod:`adaptive_smc.mavlink.vehicle_double`,
+* ``mavlink`` — from the MAVLink vehicle double (:mod:`adaptive_smc.mavlink.double.vehicle_double`,
   ``mavlink.*`` parameters, ``docs/vehicle-double.md``): a simulated PX4 or ArduCopter that a
   MAVLink bridge arms, switches to its offboard mode and flies with attitude targets. The
   vehicle is held at its initial pose (state frozen, no odometry) until the double is engaged;
@@ -50,8 +50,8 @@ from std_srvs.srv import Trigger
 from ..core.plant.sensors import DropoutSchedule
 from ..core.plant.simulator import BatchPlant, PlantParams
 from ..core.vehicle import allocate
-from ..mavlink.double_params import VehicleDoubleParams
-from ..mavlink.double_runner import DoubleStepper, create_double
+from ..mavlink.double.params import VehicleDoubleParams
+from ..mavlink.double.runner import DoubleStepper, create_double
 from ..params.schema import ParameterError, ParamSpec
 from ..params.vehicle_double import PLANT_NODE_SCHEMA
 from .conversions import accel_msg, odometry_msg, stamp_ns, time_msg

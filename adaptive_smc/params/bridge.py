@@ -1,5 +1,5 @@
 """The ``mavlink_bridge`` node's parameter table over
-:class:`~adaptive_smc.mavlink.bridge_config.BridgeConfig`.
+:class:`~adaptive_smc.mavlink.bridge.config.BridgeConfig`.
 
 Names are dotted as in a ROS 2 params YAML (``setpoint.rate_hz``); every one has a range or
 choices and a description with its unit (``docs/parameters.md``). Values the bridge cannot
@@ -10,10 +10,10 @@ with the parameter's name.
 from __future__ import annotations
 
 from ..mavlink.autopilot import PROFILES
-from ..mavlink.bridge_config import BridgeConfig
+from ..mavlink.bridge.config import BridgeConfig
+from ..mavlink.bridge.mocap import MOCAP_FRAMES, MOCAP_MESSAGES
+from ..mavlink.bridge.setpoint import ATTITUDE_MODES
 from ..mavlink.link import LinkError, validate_url
-from ..mavlink.mocap import MOCAP_FRAMES, MOCAP_MESSAGES
-from ..mavlink.setpoint import ATTITUDE_MODES
 from ..mavlink.thrust_model import CURVES
 from .nodes import NodeSchema
 from .schema import ParameterError, ParamSpec

@@ -1,7 +1,7 @@
 """The plant node's ``mavlink.*`` parameters: the MAVLink vehicle double (``command.source:
 mavlink``; ``docs/vehicle-double.md``).
 
-Leaves of :class:`~adaptive_smc.mavlink.double_params.VehicleDoubleParams`, declared under the
+Leaves of :class:`~adaptive_smc.mavlink.double.params.VehicleDoubleParams`, declared under the
 ``mavlink.`` prefix (the node declares them with the plant's own, :data:`PLANT_NODE_SCHEMA`),
 all read-only (the autopilot's identity, link and timing are fixed for a
 run; ArduPilot's GUID_OPTIONS and the other onboard parameters change over MAVLink instead).
@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ..core.plant.simulator import PlantParams
-from ..mavlink.double_params import AUTOPILOTS, VehicleDoubleParams
+from ..mavlink.double.params import AUTOPILOTS, VehicleDoubleParams
 from .nodes import PLANT_SCHEMA, NodeSchema
 from .schema import ParameterError, ParamSpec
 

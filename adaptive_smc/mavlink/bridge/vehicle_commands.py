@@ -19,8 +19,8 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from .autopilot import ARDUPILOT, PX4, AutopilotProfile
-from .bridge_config import BridgeConfig
+from ..autopilot import ARDUPILOT, PX4, AutopilotProfile
+from ..link import MavlinkLink
 from .commands import (
     MAV_CMD_COMPONENT_ARM_DISARM,
     MAV_CMD_DO_SET_MODE,
@@ -28,7 +28,7 @@ from .commands import (
     CommandResult,
     Transactions,
 )
-from .link import MavlinkLink
+from .config import BridgeConfig
 
 GUID_OPTIONS_THRUST_BIT = 8
 """ArduPilot GUID_OPTIONS bit 3: "SetAttitudeTarget interprets Thrust As Thrust"."""

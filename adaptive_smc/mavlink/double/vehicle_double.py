@@ -39,22 +39,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.plant.rigid_body import QUAT
-from ..core.rotations import quat_to_euler_zyx
-from ..core.vehicle import VehicleParams
-from . import double_telemetry as tm
-from .autopilot import (
+from ...core.plant.rigid_body import QUAT
+from ...core.rotations import quat_to_euler_zyx
+from ...core.vehicle import VehicleParams
+from ..autopilot import (
     ARDUPILOT,
     MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
     MAV_MODE_FLAG_SAFETY_ARMED,
     PX4,
     AutopilotProfile,
 )
-from .double_flight import OnboardController
-from .double_onboard_params import OnboardParameters
-from .double_params import VehicleDoubleParams, thrust_model
-from .double_setpoint import FlightTarget, read_ardupilot, read_px4
-from .link import MavlinkLink
+from ..link import MavlinkLink
+from . import telemetry as tm
+from .flight import OnboardController
+from .onboard_params import OnboardParameters
+from .params import VehicleDoubleParams, thrust_model
+from .setpoint import FlightTarget, read_ardupilot, read_px4
 
 AUTOPILOT_COMPONENT = 1
 """MAV_COMP_ID_AUTOPILOT1."""

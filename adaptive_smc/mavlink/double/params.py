@@ -17,9 +17,9 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from ..core.vehicle import VehicleParams
-from .autopilot import PROFILES
-from .thrust_model import ThrustModel
+from ...core.vehicle import VehicleParams
+from ..autopilot import PROFILES
+from ..thrust_model import ThrustModel
 
 AUTOPILOTS = tuple(PROFILES)
 """The autopilots the double can imitate: every profile of :mod:`.autopilot`."""

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.rotations import quat_to_euler_zyx
-from .frames import (
+from ...core.rotations import quat_to_euler_zyx
+from ..frames import (
     attitude_enu_flu_to_ned_frd,
     covariance_enu_to_ned,
     covariance_flu_to_frd,

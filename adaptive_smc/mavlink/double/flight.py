@@ -27,11 +27,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.controllers.attitude_rate import AttitudeRateController, AttitudeRateParams
-from ..core.plant.rigid_body import OMEGA, POS, QUAT, VEL
-from ..core.vehicle import GRAVITY_MPS2, VehicleParams, allocate
-from .double_setpoint import FlightTarget
-from .thrust_model import ThrustModel
+from ...core.controllers.attitude_rate import AttitudeRateController, AttitudeRateParams
+from ...core.plant.rigid_body import OMEGA, POS, QUAT, VEL
+from ...core.vehicle import GRAVITY_MPS2, VehicleParams, allocate
+from ..thrust_model import ThrustModel
+from .setpoint import FlightTarget
 
 ALTITUDE_P = 1.0
 """Altitude error → climb rate [1/s] (ArduPilot ``PSC_POSZ_P``)."""

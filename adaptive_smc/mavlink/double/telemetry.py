@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.plant.rigid_body import OMEGA, POS, QUAT, VEL
-from ..core.rotations import quat_to_euler_zyx, quat_to_matrix
-from .frames import attitude_enu_flu_to_ned_frd, enu_to_ned, flu_to_frd
+from ...core.plant.rigid_body import OMEGA, POS, QUAT, VEL
+from ...core.rotations import quat_to_euler_zyx, quat_to_matrix
+from ..frames import attitude_enu_flu_to_ned_frd, enu_to_ned, flu_to_frd
 
 HEARTBEAT, SYS_STATUS, ATTITUDE, LOCAL_POSITION_NED, ODOMETRY = 0, 1, 30, 32, 331
 DEFAULT_INTERVALS_S: dict[int, float | None] = {

@@ -36,14 +36,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.controllers.attitude_rate import AttitudeRateController, AttitudeRateParams
-from ..core.rotations import quat_to_euler_zyx
-from ..core.vehicle import VehicleParams
-from .autopilot import AutopilotProfile, profile_named
-from .bridge_config import BridgeConfig
+from ...core.controllers.attitude_rate import AttitudeRateController, AttitudeRateParams
+from ...core.rotations import quat_to_euler_zyx
+from ...core.vehicle import VehicleParams
+from ..autopilot import AutopilotProfile, profile_named
+from ..frames import attitude_enu_flu_to_ned_frd
+from ..link import LinkCounters, MavlinkLink
+from ..thrust_model import ThrottleCounter
 from .commands import Transactions
-from .frames import attitude_enu_flu_to_ned_frd
-from .link import LinkCounters, MavlinkLink
+from .config import BridgeConfig
 from .mocap import MocapSample, odometry_fields, sample_is_finite, vision_position_fields
 from .setpoint import (
     ATTITUDE_IGNORE,
@@ -56,7 +57,6 @@ from .setpoint import (
     body_rate_target,
 )
 from .telemetry import RateMeter, VehicleOdometry, VehicleTelemetry
-from .thrust_model import ThrottleCounter
 from .vehicle_commands import VehicleCommands
 
 MAV_TYPE_ONBOARD_CONTROLLER = 18

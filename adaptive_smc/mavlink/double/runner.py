@@ -20,10 +20,10 @@ import time
 
 import numpy as np
 
-from ..core.plant.simulator import BatchPlant, PlantParams
-from .autopilot import profile_named
-from .double_params import VehicleDoubleParams
-from .link import MavlinkLink, SigningConfig, signing_key, signing_key_from_file
+from ...core.plant.simulator import BatchPlant, PlantParams
+from ..autopilot import profile_named
+from ..link import MavlinkLink, SigningConfig, signing_key, signing_key_from_file
+from .params import VehicleDoubleParams
 from .vehicle_double import AUTOPILOT_COMPONENT, SimulatedAutopilot
 
 

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .frames import attitude_enu_flu_to_ned_frd, flu_to_frd
-from .thrust_model import ThrottleCounter
+from ..frames import attitude_enu_flu_to_ned_frd, flu_to_frd
+from ..thrust_model import ThrottleCounter
 
 BODY_ROLL_RATE_IGNORE = 1
 BODY_PITCH_RATE_IGNORE = 2

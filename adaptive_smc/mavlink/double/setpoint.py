@@ -40,8 +40,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.rotations import euler_zyx_to_quat
-from .frames import attitude_ned_frd_to_enu_flu, frd_to_flu
+from ...core.rotations import euler_zyx_to_quat
+from ..frames import attitude_ned_frd_to_enu_flu, frd_to_flu
 
 THROTTLE_IGNORE = 64
 ATTITUDE_IGNORE = 128

@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.rotations import euler_zyx_to_quat, quat_to_matrix
-from .autopilot import AutopilotProfile, is_armed, profile_for_heartbeat
-from .frames import attitude_ned_frd_to_enu_flu, frd_to_flu, ned_to_enu
+from ...core.rotations import euler_zyx_to_quat, quat_to_matrix
+from ..autopilot import AutopilotProfile, is_armed, profile_for_heartbeat
+from ..frames import attitude_ned_frd_to_enu_flu, frd_to_flu, ned_to_enu
 
 MAV_FRAME_LOCAL_NED = 1
 MAV_FRAME_BODY_NED = 8

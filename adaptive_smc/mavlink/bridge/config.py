@@ -7,8 +7,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .link import SigningConfig, signing_key, signing_key_from_file
-from .thrust_model import ThrustModel
+from ..link import SigningConfig, signing_key, signing_key_from_file
+from ..thrust_model import ThrustModel
 
 
 @dataclass(frozen=True)
