@@ -8,6 +8,8 @@
 * :class:`Lissajous` — a smooth 3-D trajectory ``p_0 + A ∘ sin(ω t + φ)``.
 * :class:`TakeoffLanding` — stand on the ground, climb into a hover in ground effect, descend
   and touch down (quintic segments).
+* :class:`HoldThenDip` — a real-vehicle session: hold a height, move (quintic) down to the
+  dip's lowest point, then the paper's periodic dip (issue: SITL experiment).
 * :class:`AlongWall` — a 3-D path along a vertical wall: a figure-eight in the wall's plane
   while the distance to the wall varies (a Lissajous in wall coordinates).
 
@@ -40,7 +42,7 @@ def _constant(t: np.ndarray, position: tuple[float, float, float], yaw: float) -
                           np.zeros((n, 3)), np.full(n, float(yaw)), np.zeros(n))
 
 
-def _quintic(t: np.ndarray, start_s: float, duration_s: float,
+def quintic(t: np.ndarray, start_s: float, duration_s: float,
              delta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Position, velocity and acceleration increments (n, k) of a move by ``delta`` (k,) that
     starts at ``start_s`` and lasts ``duration_s`` along ``10τ³ − 15τ⁴ + 6τ⁵`` (zero velocity
@@ -118,7 +120,7 @@ class Step:
         t = np.asarray(t_s, dtype=float)
         track = _constant(t, self.start_m, self.yaw_rad)
         delta = np.asarray(self.end_m) - np.asarray(self.start_m)
-        _add(track, _quintic(t, self.time_s, self.rise_s, delta))
+        _add(track, quintic(t, self.time_s, self.rise_s, delta))
         return track
 
 
@@ -184,8 +186,64 @@ class TakeoffLanding:
         track = _constant(t, (self.x_m, self.y_m, self.ground_z_m), self.yaw_rad)
         rise = np.array([self.hover_z_m - self.ground_z_m])
         z = slice(2, 3)
-        _add(track, _quintic(t, self.start_s, self.climb_s, rise), z)
-        _add(track, _quintic(t, self.touchdown_s - self.descent_s, self.descent_s, -rise), z)
+        _add(track, quintic(t, self.start_s, self.climb_s, rise), z)
+        _add(track, quintic(t, self.touchdown_s - self.descent_s, self.descent_s, -rise), z)
+        return track
+
+
+@dataclass(frozen=True)
+class HoldThenDip:
+    """Hold ``hold_z_m`` for ``hold_s``, move to the dip's lowest point along a quintic of
+    ``transition_s``, then fly :class:`PeriodicDip` (``z_low_m`` … ``z_high_m``, ``period_s``)
+    from its t = 0 for ``dip_s``; after that hold the dip's last point.
+
+    The defaults are the SITL experiment: 1 m for 60 s, then the paper's dip 0.25–1.25 m with a
+    15 s period for 80 s (§IV.B). Phases for the metrics: :meth:`phases`.
+
+    Attributes:
+        x_m, y_m: horizontal reference [m].
+        hold_z_m, hold_s: hold height [m] and time [s].
+        transition_s: quintic from the hold to the dip's start [s].
+        z_low_m, z_high_m, period_s, dip_s: the dip (as :class:`PeriodicDip`) and its duration.
+        yaw_rad: heading [rad].
+    """
+
+    x_m: float = 0.0
+    y_m: float = 0.0
+    hold_z_m: float = 1.0
+    hold_s: float = 60.0
+    transition_s: float = 4.0
+    z_low_m: float = 0.25
+    z_high_m: float = 1.25
+    period_s: float = 15.0
+    dip_s: float = 80.0
+    yaw_rad: float = 0.0
+
+    @property
+    def duration_s(self) -> float:
+        """End of the dip [s]."""
+        return self.hold_s + self.transition_s + self.dip_s
+
+    def phases(self) -> dict[str, tuple[float, float]]:
+        """``hold`` and ``dip`` as (start, end) times of this trajectory [s]."""
+        dip_start = self.hold_s + self.transition_s
+        return {"hold": (0.0, self.hold_s), "dip": (dip_start, dip_start + self.dip_s)}
+
+    def sample(self, t_s: np.ndarray) -> ReferenceTrack:
+        """Reference at times ``t_s`` (n,) [s]."""
+        t = np.asarray(t_s, dtype=float)
+        dip_start = self.hold_s + self.transition_s
+        dip = PeriodicDip(self.x_m, self.y_m, self.z_low_m, self.z_high_m, self.period_s,
+                          self.yaw_rad).sample(np.clip(t - dip_start, 0.0, self.dip_s))
+        track = _constant(t, (self.x_m, self.y_m, self.hold_z_m), self.yaw_rad)
+        _add(track, quintic(t, self.hold_s, self.transition_s,
+                             np.array([self.z_low_m - self.hold_z_m])), slice(2, 3))
+        in_dip = (t >= dip_start)[:, None]
+        moving = ((t >= dip_start) & (t <= dip_start + self.dip_s))[:, None]
+        track.position_m = np.where(in_dip, dip.position_m, track.position_m)
+        track.velocity_mps = np.where(in_dip, dip.velocity_mps * moving, track.velocity_mps)
+        track.acceleration_mps2 = np.where(in_dip, dip.acceleration_mps2 * moving,
+                                           track.acceleration_mps2)
         return track
 
 

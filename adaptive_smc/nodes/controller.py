@@ -19,9 +19,24 @@ Engagement (``engage.vehicle_state_topic``, off by default): on a real or SITL v
 controller gets odometry long before the vehicle flies; commanding — and adapting — against a
 vehicle standing on the ground winds the estimate up. With the topic set (diagnostic_msgs/
 DiagnosticStatus, the ``mavlink_bridge``'s ``vehicle/state``) the node publishes commands only
-while that status reports ``armed`` and ``in_offboard`` True; each engagement restarts the
-reference time and the adaptation (from the weights it started with). Meanwhile the bridge
-streams its idle setpoint.
+while that status reports ``engaged`` True (the bridge's engagement sequence has handed the
+vehicle over: armed in the offboard mode, confirmed); each engagement restarts the reference
+time and the adaptation (from the weights it started with). Meanwhile the bridge streams its
+idle setpoint. ``controller/state`` (diagnostic_msgs/DiagnosticStatus, 10 Hz) tells the bridge
+whether fresh, finite odometry arrives (``odometry_fresh``) — it engages only then — and
+reports the flight phase.
+
+Flight plan (``mission.enabled``): the reference becomes a flight from where the vehicle stands
+when it is handed over — take-off, the trajectory relative to that point, landing, touchdown
+(:mod:`adaptive_smc.core.flight_plan`); adaptation is frozen until the vehicle is airborne (the
+autopilot's ``landed_state`` in ``vehicle/state`` and the height above take-off); after the
+touchdown the node commands idle thrust and calls ``mission.disarm_service`` (the bridge's
+``~/disarm``).
+
+Output (``output``): ``attitude_thrust`` (default) publishes ``cmd/attitude`` + ``cmd/wrench``;
+``position_setpoint`` flies no ASMC at all and publishes the reference as ``cmd/position``
+(geometry_msgs/PoseStamped, world ENU) for the autopilot's own position controller — the
+baseline the ASMC is compared with on the same vehicle.
 
 Services (std_srvs/Trigger): ``~/reset_adaptation``, ``~/save_weights`` and
 ``~/load_weights`` (file ``weights_file``; also loaded at start when it exists).
@@ -48,8 +63,9 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from ..core.controllers.asmc import AdaptiveSlidingModeController
-from ..core.controllers.interface import ControlOutput, ReferenceSample
+from ..core.controllers.interface import ControlOutput, ReferenceSample, VehicleState
 from ..core.controllers.weights_file import load_weights, save_weights
+from ..core.flight_plan import FlightPlan, FlightPlanParams, PlanStatus
 from ..core.numeric import SCALAR as SCALAR_OPS
 from ..core.rotations import euler_from_quaternion, quaternion_from_euler
 from ..core.vehicle import GRAVITY_MPS2
@@ -69,6 +85,12 @@ from .conversions import (
 from .ros_params import SchemaParameters, declare
 from .runner import run
 
+OUTPUTS = ("attitude_thrust", "position_setpoint")
+STATE_PERIOD_S = 0.1
+"""``controller/state`` period [s]."""
+IDLE_THRUST_N = 0.0
+"""Thrust commanded after the touchdown (the autopilot spins at its minimum) [N]."""
+
 EXTRA = {
     "odom_timeout_s": (0.1, ParamSpec("odometry older than this is refused; none for this "
                                       "long → failsafe [s]", low=0.0, high=10.0,
@@ -80,8 +102,26 @@ EXTRA = {
     "weights_file": ("", ParamSpec("learned weights (.npz) for save/load; '' = none")),
     "engage.vehicle_state_topic": ("", ParamSpec(
         "'' = control from the first odometry; a topic (the mavlink_bridge's vehicle/state): "
-        "command only while it reports armed and in_offboard, each engagement starting a new "
-        "time base and the initial weights")),
+        "command only while it reports engaged, each engagement starting a new time base and "
+        "the initial weights")),
+    "output": ("attitude_thrust", ParamSpec(
+        "attitude_thrust: the ASMC's cmd/attitude + cmd/wrench; position_setpoint: the "
+        "reference as cmd/position for the autopilot's position controller (baseline)",
+        choices=OUTPUTS)),
+    "mission.enabled": (False, ParamSpec(
+        "fly the reference as a flight from the take-off point: take-off, relative reference, "
+        "landing, touchdown (needs engage.vehicle_state_topic)")),
+    "mission.climb_s": (4.0, ParamSpec("take-off quintic to the reference's first point [s]",
+                                       low=0.5, high=120.0)),
+    "mission.duration_s": (0.0, ParamSpec("reference time flown before landing; 0 = no "
+                                          "landing [s]", low=0.0, high=1e5)),
+    "mission.land_speed_mps": (0.3, ParamSpec("landing descent speed [m/s]", low=0.05,
+                                              high=2.0)),
+    "mission.airborne_height_m": (0.1, ParamSpec(
+        "height above take-off from which the vehicle is airborne and adapts [m]", low=0.0,
+        high=5.0)),
+    "mission.disarm_service": ("", ParamSpec(
+        "std_srvs/Trigger called after the touchdown (the bridge's ~/disarm); '' = none")),
 }
 
 
@@ -106,6 +146,25 @@ class ControllerNode(Node):
         self._weights_file = str(extra["weights_file"])
         engage_topic = str(extra["engage.vehicle_state_topic"])
         self._engaged = not engage_topic
+        self._output = str(extra["output"])
+        self._plan: FlightPlan | None = None
+        self._plan_params: FlightPlanParams | None = None
+        if extra["mission.enabled"]:
+            if not engage_topic:
+                raise ParameterError("mission.enabled: needs engage.vehicle_state_topic (the "
+                                     "take-off point is where the vehicle is handed over)")
+            self._plan_params = FlightPlanParams(
+                climb_s=float(extra["mission.climb_s"]),
+                mission_s=float(extra["mission.duration_s"]),
+                land_speed_mps=float(extra["mission.land_speed_mps"]),
+                airborne_height_m=float(extra["mission.airborne_height_m"]))
+        self._landed_state: str | None = None
+        self._last_pose: tuple[np.ndarray, float] | None = None
+        self._status = PlanStatus("waiting", False, 0.0)
+        self._disarm_requested = False
+        disarm_service = str(extra["mission.disarm_service"])
+        self._disarm_client = (self.create_client(Trigger, disarm_service)
+                               if disarm_service else None)
         self._ctrl = AdaptiveSlidingModeController([self.params.controller])
         self._trajectory = self.params.reference.trajectory()
         self._setpoint: PoseStamped | None = None
@@ -132,6 +191,9 @@ class ControllerNode(Node):
                                                    "controller/disturbance_estimate", 10)
         self._pub_surface = self.create_publisher(TwistStamped, "controller/sliding_surface", 10)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._pub_state = self.create_publisher(DiagnosticStatus, "controller/state", 10)
+        self._pub_position = (self.create_publisher(PoseStamped, "cmd/position", 10)
+                              if self._output == "position_setpoint" else None)
         # Sensor-data QoS (best effort), but a deeper queue than its 5: a stall of the
         # executor must not drop samples at 500 Hz.
         odom_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
@@ -145,6 +207,7 @@ class ControllerNode(Node):
         self.create_service(Trigger, "~/load_weights", self._on_load_weights)
         self.create_timer(0.02, self._watchdog)
         self.create_timer(1.0, self._publish_diagnostics)
+        self.create_timer(STATE_PERIOD_S, self._publish_state)
         c = self.params.controller
         self.get_logger().info(f"controller: formulation {c.formulation}, "
                                f"{'adaptive' if c.adaptive else 'non-adaptive'}, "
@@ -162,7 +225,19 @@ class ControllerNode(Node):
             self._ctrl = fresh
             self._trajectory = root.reference.trajectory()
 
-    def _reference(self, t_s: float) -> ReferenceSample:
+    def _reference(self, t_s: float, state: VehicleState) -> ReferenceSample:
+        """The reference at ``t_s``: the ``reference`` topic's setpoint while it arrives, else
+        the flight plan (advanced with ``state``; it also decides whether to adapt), else the
+        built-in trajectory."""
+        if self._plan is not None:
+            self._status = self._plan.update(t_s, state.position_m[0],
+                                             float(state.velocity_mps[0][2]), self._landed_state)
+            self._ctrl.adapting = self._status.airborne
+            if self._status.phase == "landed" and not self._disarm_requested:
+                self._request_disarm()
+            track = self._plan.reference(t_s)
+            return ReferenceSample(track.position_m, track.velocity_mps, track.acceleration_mps2,
+                                   track.yaw_rad, track.yaw_rate_radps)
         if self._setpoint is not None:
             p, o = self._setpoint.pose.position, self._setpoint.pose.orientation
             yaw = euler_from_quaternion(SCALAR_OPS, o.w, o.x, o.y, o.z)[2]
@@ -179,16 +254,29 @@ class ControllerNode(Node):
 
     def _on_vehicle_state(self, msg: DiagnosticStatus) -> None:
         values = {kv.key: kv.value for kv in msg.values}
-        engaged = values.get("armed") == "True" and values.get("in_offboard") == "True"
+        engaged = values.get("engaged") == "True"
         with self._lock:
+            self._landed_state = values.get("landed_state")
             if engaged and not self._engaged:
-                self._ctrl.reset()
-                self._ctrl.weights[:] = self._initial_weights
-                self._t0_ns = None
-                self.get_logger().info("engaged (armed, offboard): control starts, t = 0")
+                self._engage()
             elif self._engaged and not engaged:
                 self.get_logger().warning(f"disengaged ({msg.message}): commands stop")
             self._engaged = engaged
+
+    def _engage(self) -> None:
+        """Hand-over: new time base, initial weights; the flight plan starts where the vehicle
+        stands (its latest odometry)."""
+        self._ctrl.reset()
+        self._ctrl.weights[:] = self._initial_weights
+        self._t0_ns = None
+        self._disarm_requested = False
+        where = ""
+        if self._plan_params is not None:
+            self._plan = FlightPlan(self._plan_params, self._trajectory)
+            if self._last_pose is not None:
+                self._plan.start(*self._last_pose)
+                where = " from " + ", ".join(f"{v:.2f}" for v in self._last_pose[0]) + " m"
+        self.get_logger().info(f"engaged by the bridge: control starts, t = 0{where}")
 
     def _on_odom(self, msg: Odometry) -> None:
         stamp = stamp_ns(msg.header.stamp)
@@ -211,20 +299,30 @@ class ControllerNode(Node):
             if self._failsafe_since_ns is not None:
                 self.get_logger().info("fresh odometry: leaving failsafe")
                 self._failsafe_since_ns = None
+            state = state_from_odometry(msg)
+            o = msg.pose.pose.orientation
+            yaw = euler_from_quaternion(SCALAR_OPS, o.w, o.x, o.y, o.z)[2]
+            self._last_pose = (state.position_m[0].copy(), yaw)
             if not self._engaged:
                 self._counts["not_engaged"] += 1
                 return
+            if self._plan is not None and self._plan.origin_m is None:
+                self._plan.start(*self._last_pose)  # engaged before the first odometry
             if self._t0_ns is None:
                 self._t0_ns = stamp
             t_s = (stamp - self._t0_ns) * 1e-9
-            state = state_from_odometry(msg)
-            reference = self._reference(t_s)
+            reference = self._reference(t_s, state)
+            if self._status.phase == "landed":
+                self._publish_landed(stamp, reference)
+                return
+            if self._pub_position is not None:
+                self._publish_position(stamp, reference)
+                return
             out = self._ctrl.update(t_s, state, reference)
             self._counts["accepted"] += 1
             self._counts["saturated"] += int(out.saturated[0])
             self._counts["guarded"] += int(out.guarded[0])
-            o = msg.pose.pose.orientation
-            self._last_yaw = euler_from_quaternion(SCALAR_OPS, o.w, o.x, o.y, o.z)[2]
+            self._last_yaw = yaw
             self._publish(stamp, out, reference)
 
     def _publish(self, stamp: int, out: ControlOutput, reference: ReferenceSample) -> None:
@@ -239,6 +337,57 @@ class ControllerNode(Node):
                                              out.attitude_reference_wxyz[0]))
         self._pub_estimate.publish(accel_msg(stamp, out.disturbance_estimate[0]))
         self._pub_surface.publish(twist_msg(stamp, out.sliding_surface[0]))
+
+    def _publish_position(self, stamp: int, reference: ReferenceSample) -> None:
+        """``output: position_setpoint``: the reference for the autopilot's position loop."""
+        q = quaternion_from_euler(SCALAR_OPS, 0.0, 0.0, float(reference.yaw_rad[0]))
+        pose = pose_msg(stamp, reference.position_m[0], q)
+        self._pub_position.publish(pose)
+        self._pub_reference.publish(pose)
+        self._counts["accepted"] += 1
+
+    def _publish_landed(self, stamp: int, reference: ReferenceSample) -> None:
+        """After the touchdown: level at the heading, idle thrust, until the disarm."""
+        level = quaternion_from_euler(SCALAR_OPS, 0.0, 0.0, self._last_yaw)
+        if self._pub_position is not None:
+            self._publish_position(stamp, reference)
+            return
+        self._pub_wrench.publish(wrench_msg(stamp, IDLE_THRUST_N, (0.0, 0.0, 0.0)))
+        self._pub_attitude.publish(quaternion_msg(stamp, level))
+        self._pub_reference.publish(pose_msg(stamp, reference.position_m[0], level))
+
+    def _request_disarm(self) -> None:
+        self._disarm_requested = True
+        self.get_logger().info("touchdown: idle thrust"
+                               + (", disarm requested" if self._disarm_client else ""))
+        if self._disarm_client is None:
+            return
+        future = self._disarm_client.call_async(Trigger.Request())
+        future.add_done_callback(lambda f: self.get_logger().info(
+            f"disarm: {f.exception() or f.result().message}"))
+
+    def _publish_state(self) -> None:
+        """``controller/state``: odometry freshness (the bridge engages on it) and the phase."""
+        now = self.get_clock().now().nanoseconds
+        with self._lock:
+            fresh = (self._last_accept_ns is not None
+                     and now - self._last_accept_ns <= self._timeout_ns
+                     and self._failsafe_since_ns is None)
+            plan = self._plan
+            values = {
+                "odometry_fresh": str(fresh), "engaged": str(self._engaged),
+                "phase": self._status.phase if plan is not None else (
+                    "tracking" if self._engaged else "waiting"),
+                "airborne": str(self._status.airborne), "adapting": str(self._ctrl.adapting),
+                "mission_t_s": f"{self._status.mission_t_s:.3f}",
+                "origin_m": "" if plan is None or plan.origin_m is None else
+                ",".join(f"{v:.4f}" for v in plan.origin_m),
+                "output": self._output}
+        msg = DiagnosticStatus(name="controller", hardware_id="asmc",
+                               level=DiagnosticStatus.OK if fresh else DiagnosticStatus.WARN,
+                               message=values["phase"])
+        msg.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        self._pub_state.publish(msg)
 
     def _publish_failsafe(self, stamp: int) -> None:
         vehicle = self.params.controller.vehicle

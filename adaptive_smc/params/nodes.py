@@ -14,10 +14,19 @@ from typing import Any
 from ..core.aerodynamics.ground_effect import GROUND_EFFECT_MODELS
 from ..core.controllers.asmc import FORMULATIONS, NN_INPUTS, ControllerParams
 from ..core.plant.simulator import PlantParams
-from ..core.trajectories import AlongWall, Hover, Lissajous, PeriodicDip, Step, TakeoffLanding
+from ..core.trajectories import (
+    AlongWall,
+    HoldThenDip,
+    Hover,
+    Lissajous,
+    PeriodicDip,
+    Step,
+    TakeoffLanding,
+)
 from .schema import ParameterError, ParamSpec, build, coerce, flatten
 
-REFERENCE_KINDS = ("periodic_dip", "hover", "step", "lissajous", "takeoff_landing", "along_wall")
+REFERENCE_KINDS = ("periodic_dip", "hover", "step", "lissajous", "takeoff_landing", "along_wall",
+                   "hold_dip")
 
 
 @dataclass(frozen=True)
@@ -31,8 +40,10 @@ class ReferenceParams:
     lissajous: Lissajous = field(default_factory=Lissajous)
     takeoff_landing: TakeoffLanding = field(default_factory=TakeoffLanding)
     along_wall: AlongWall = field(default_factory=AlongWall)
+    hold_dip: HoldThenDip = field(default_factory=HoldThenDip)
 
-    def trajectory(self) -> PeriodicDip | Hover | Step | Lissajous | TakeoffLanding | AlongWall:
+    def trajectory(self) -> (PeriodicDip | Hover | Step | Lissajous | TakeoffLanding | AlongWall
+                             | HoldThenDip):
         """The selected trajectory."""
         return getattr(self, self.kind)
 
@@ -193,6 +204,16 @@ REFERENCE_SPECS: dict[str, ParamSpec] = {
     "along_wall.height_amplitude_m": _nonneg("height swing [m]", 100.0),
     "along_wall.height_hz": _nonneg("height frequency [Hz]", 10.0),
     "along_wall.yaw_rad": _any("heading [rad]", math.pi),
+    "hold_dip.x_m": _any("x reference [m]"),
+    "hold_dip.y_m": _any("y reference [m]"),
+    "hold_dip.hold_z_m": _any("hold height [m]"),
+    "hold_dip.hold_s": _nonneg("hold time [s]", 1e5),
+    "hold_dip.transition_s": _pos("quintic from the hold to the dip's lowest point [s]", 1e3),
+    "hold_dip.z_low_m": _any("lowest dip height [m]"),
+    "hold_dip.z_high_m": _any("highest dip height [m]"),
+    "hold_dip.period_s": _pos("dip period [s]", 1e4),
+    "hold_dip.dip_s": _nonneg("dip duration [s]", 1e5),
+    "hold_dip.yaw_rad": _any("heading [rad]", math.pi),
 }
 
 
@@ -218,10 +239,11 @@ def _check_controller(p: ControllerNodeParams) -> None:
         raise ParameterError("rbf.position_low_m: every element must be < rbf.position_high_m")
     if c.vehicle.rotor_thrust_min_n >= c.vehicle.rotor_thrust_max_n:
         raise ParameterError("vehicle.rotor_thrust_min_n: must be < vehicle.rotor_thrust_max_n")
-    dip = p.reference.periodic_dip
-    if dip.z_low_m >= dip.z_high_m:
-        raise ParameterError("reference.periodic_dip.z_low_m: must be < z_high_m "
-                             f"({dip.z_high_m:g})")
+    for name in ("periodic_dip", "hold_dip"):
+        dip = getattr(p.reference, name)
+        if dip.z_low_m >= dip.z_high_m:
+            raise ParameterError(f"reference.{name}.z_low_m: must be < z_high_m "
+                                 f"({dip.z_high_m:g})")
     if math.hypot(*p.reference.along_wall.wall_normal) < 1e-6:
         raise ParameterError("reference.along_wall.wall_normal: must not be the zero vector")
 

@@ -38,6 +38,10 @@ Formulations (brief §4):
     tracked, ``ṡ = −C1 s − C2 sat(s/Φ) + λ̃_pᵀH + ε`` and the same Lyapunov argument holds.
 
 Non-adaptive (flight cases 1 and 2): the same law with ``adaptive = False`` (λ̂ ≡ 0).
+
+Frozen adaptation (:attr:`AdaptiveSlidingModeController.adapting` False): the estimate λ̂ᵀH is
+still applied but λ̂ is held — used while a real vehicle stands on the ground, where the
+"disturbance" of the ground's reaction is not one to learn (docs/mavlink.md, take-off).
 """
 
 from __future__ import annotations
@@ -191,6 +195,8 @@ class AdaptiveSlidingModeController:
             np.array([p.boundary_layer for p in params], dtype=float))
         self._max_dt = min(p.max_dt_s for p in params)
         self.weights = np.zeros((len(params), self.network.n_neurons, 6))
+        self.adapting = True
+        """False holds λ̂ (the estimate is still applied): frozen adaptation."""
         self._last_t: float | None = None
 
     def _gains(self, rows: list[tuple]) -> tuple:
@@ -266,6 +272,7 @@ class AdaptiveSlidingModeController:
         if other.weights.shape != self.weights.shape:
             raise ValueError(f"weights shape {other.weights.shape} != {self.weights.shape}")
         self.weights = other.weights.copy()
+        self.adapting = other.adapting
         self._last_t = other._last_t
 
     def update(self, t_s: float, state: VehicleState, reference: ReferenceSample) -> ControlOutput:
@@ -305,7 +312,7 @@ class AdaptiveSlidingModeController:
 
         dt = 0.0 if self._last_t is None else t_s - self._last_t
         self._last_t = t_s
-        if dt > 0.0 and self._adaptation.active:
+        if dt > 0.0 and self.adapting and self._adaptation.active:
             new_w = self._adaptation.step(self.weights, features, surface, min(dt, self._max_dt))
             self.weights = new_w if finite is _TRUE or finite.all() else np.where(
                 finite[:, None, None], new_w, self.weights)

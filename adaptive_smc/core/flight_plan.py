@@ -1,0 +1,165 @@
+"""A real vehicle's flight: take off from where it stands, fly a reference relative to that
+point, land, detect the touchdown. Pure Python + NumPy (no ROS), world ENU, SI units.
+
+The paper's vehicle was flown by an operator; a SITL or real autopilot has to be flown from the
+ground and back. :class:`FlightPlan` wraps any trajectory of :mod:`.trajectories` (its
+``sample(t)`` returns positions relative to the take-off point) into the phases
+
+``waiting`` → ``takeoff`` → ``mission`` → ``landing`` → ``landed``
+
+* ``takeoff`` (``climb_s``): a quintic from the take-off point p₀ (the vehicle's position when
+  the autopilot hands it over) to p₀ + r(0), the trajectory's first point;
+* ``mission`` (``mission_s``; 0 = forever): p₀ + r(t − climb_s), yaw ψ₀ + ψ_r;
+* ``landing``: from the mission's last point straight down at ``land_speed_mps`` to
+  ``sink_m`` below p₀ (a vehicle that tracks it pushes on the ground rather than hovering just
+  above it) until the touchdown;
+* ``landed``: touchdown detected — the command goes to idle and the autopilot is asked to
+  disarm.
+
+Adaptation runs only while the vehicle is **airborne**: the autopilot does not report it on the
+ground (MAVLink EXTENDED_SYS_STATE ``landed_state``, when it sends one) and its height above p₀
+is at least ``airborne_height_m``. On the ground the thrust the controller commands is partly
+carried by the ground, and the estimate would wind up toward that "disturbance" (seen on PX4 SIH:
+Δ̂_z 7–10 m/s² before lift-off). Touchdown: in ``landing``, the autopilot reports ``on_ground``,
+or the height is below ``touchdown_height_m`` with |v_z| < ``touchdown_speed_mps``, for
+``touchdown_s`` without a break (as ArduCopter's land detector and PX4's LandDetector wait
+for a steady state before they declare a landing).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .trajectories import ReferenceTrack, quintic
+
+PHASES = ("waiting", "takeoff", "mission", "landing", "landed")
+LANDED_STATES = ("undefined", "on_ground", "in_air", "takeoff", "landing")
+"""MAV_LANDED_STATE 0…4 by name (None/"undefined": the autopilot does not say)."""
+
+
+@dataclass(frozen=True)
+class FlightPlanParams:
+    """See the module docstring. Times [s], heights [m], speeds [m/s].
+
+    Attributes:
+        climb_s: duration of the take-off quintic.
+        mission_s: how long the trajectory is flown before landing; 0 = no landing.
+        land_speed_mps: descent speed of the landing.
+        sink_m: how far below the take-off point the landing reference goes.
+        airborne_height_m: height above take-off from which the vehicle counts as airborne.
+        touchdown_height_m, touchdown_speed_mps, touchdown_s: the touchdown test.
+    """
+
+    climb_s: float = 4.0
+    mission_s: float = 0.0
+    land_speed_mps: float = 0.3
+    sink_m: float = 0.3
+    airborne_height_m: float = 0.1
+    touchdown_height_m: float = 0.08
+    touchdown_speed_mps: float = 0.1
+    touchdown_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class PlanStatus:
+    """What the plan says at one instant.
+
+    Attributes:
+        phase: one of :data:`PHASES`.
+        airborne: the vehicle counts as airborne (adaptation may run).
+        mission_t_s: time on the trajectory (t − climb_s; negative during the take-off) [s].
+    """
+
+    phase: str
+    airborne: bool
+    mission_t_s: float
+
+
+class FlightPlan:
+    """Take-off, relative trajectory, landing and touchdown (module docstring).
+
+    Args:
+        params: the plan's timing and thresholds.
+        trajectory: any object with ``sample(t_s: ndarray) -> ReferenceTrack`` giving positions
+            relative to the take-off point (world ENU axes) and the yaw relative to the
+            take-off heading.
+    """
+
+    def __init__(self, params: FlightPlanParams, trajectory) -> None:
+        self.params = params
+        self.trajectory = trajectory
+        self.origin_m: np.ndarray | None = None
+        self.origin_yaw_rad = 0.0
+        self.phase = "waiting"
+        self.airborne = False
+        self._landing_from: tuple[float, np.ndarray, float] | None = None
+        self._still_since_s: float | None = None
+
+    def start(self, position_m, yaw_rad: float) -> None:
+        """The autopilot handed the vehicle over at ``position_m`` (3,) with ``yaw_rad``."""
+        self.origin_m = np.asarray(position_m, dtype=float).copy()
+        self.origin_yaw_rad = float(yaw_rad)
+        self.phase = "takeoff"
+        self.airborne = False
+        self._landing_from = None
+        self._still_since_s = None
+
+    def reference(self, t_s: float) -> ReferenceTrack:
+        """The reference at plan time ``t_s`` (since :meth:`start`), one sample, absolute."""
+        if self.origin_m is None:
+            raise RuntimeError("FlightPlan.reference before start()")
+        p = self.params
+        if self._landing_from is not None:
+            return self._landing_reference(t_s)
+        t_mission = max(t_s - p.climb_s, 0.0)
+        track = self.trajectory.sample(np.array([t_mission]))
+        if t_s < p.climb_s:
+            first = track.position_m[0].copy()
+            pos, vel, acc = quintic(np.array([t_s]), 0.0, p.climb_s, first)
+            track = ReferenceTrack(pos, vel, acc, track.yaw_rad, np.zeros(1))
+        track.position_m = track.position_m + self.origin_m
+        track.yaw_rad = track.yaw_rad + self.origin_yaw_rad
+        return track
+
+    def _landing_reference(self, t_s: float) -> ReferenceTrack:
+        t0, start, yaw = self._landing_from
+        p = self.params
+        floor = self.origin_m[2] - p.sink_m
+        z = max(start[2] - p.land_speed_mps * (t_s - t0), floor)
+        vz = -p.land_speed_mps if z > floor else 0.0
+        return ReferenceTrack(np.array([[start[0], start[1], z]]), np.array([[0.0, 0.0, vz]]),
+                              np.zeros((1, 3)), np.array([yaw]), np.zeros(1))
+
+    def update(self, t_s: float, position_m, velocity_z_mps: float,
+               landed_state: str | None = None) -> PlanStatus:
+        """Advance the phases with the vehicle's ``position_m`` (3,), vertical velocity and the
+        autopilot's landed state (one of :data:`LANDED_STATES`, or None) at plan time ``t_s``."""
+        p = self.params
+        if self.origin_m is None:
+            return PlanStatus("waiting", False, 0.0)
+        height = float(position_m[2]) - float(self.origin_m[2])
+        ground_says_landed = landed_state == "on_ground"
+        if self.phase in ("takeoff", "mission"):
+            if not self.airborne and height >= p.airborne_height_m and not ground_says_landed:
+                self.airborne = True
+            if self.phase == "takeoff" and t_s >= p.climb_s:
+                self.phase = "mission"
+            if self.phase == "mission" and p.mission_s > 0.0 and t_s >= p.climb_s + p.mission_s:
+                last = self.reference(t_s)
+                self._landing_from = (t_s, last.position_m[0].copy(), float(last.yaw_rad[0]))
+                self.phase = "landing"
+        elif self.phase == "landing":
+            if height < p.airborne_height_m or ground_says_landed:
+                self.airborne = False
+            still = ground_says_landed or (height < p.touchdown_height_m
+                                           and abs(velocity_z_mps) < p.touchdown_speed_mps)
+            if not still:
+                self._still_since_s = None
+            elif self._still_since_s is None:
+                self._still_since_s = t_s
+            elif t_s - self._still_since_s >= p.touchdown_s:
+                self.phase = "landed"
+                self.airborne = False
+        return PlanStatus(self.phase, self.airborne, t_s - p.climb_s)
