@@ -36,6 +36,8 @@ class ScriptedAutopilot:
         self.params: dict[str, float] = {}
         self.received: dict[str, list] = defaultdict(list)
         self.heartbeats = True
+        self.on_command = None
+        """Called with each COMMAND_LONG before it is answered (a test's vehicle behaviour)."""
         self._lock = threading.Lock()
         self._running = True
         self._threads = [threading.Thread(target=self._rx, daemon=True),
@@ -68,6 +70,8 @@ class ScriptedAutopilot:
             self.received[kind].append((time.monotonic(), msg))
             if kind == "COMMAND_LONG":
                 result = self.command_results.get(msg.command, 0)
+                if self.on_command is not None and result == 0:
+                    self.on_command(msg)
                 if result is not None:  # None: never answer
                     self.send("command_ack", msg.command, result)
             elif kind == "PARAM_SET":

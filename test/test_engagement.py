@@ -187,10 +187,8 @@ def test_property_every_arm_request_is_made_while_the_latest_heartbeat_shows_the
     """Whatever the vehicle does, ARM is only ever requested in the offboard mode, and the
     machine only reaches known states."""
     machine = Engagement(MODE, retry_s=0.0)
-    beats = 0
     for k, (mode, armed, link, ready) in enumerate(events):
-        beats += 1
-        view = VehicleView(link, beats, mode, armed, ready)
+        view = VehicleView(link, k + 1, mode, armed, ready)
         request = machine.step(view, float(k))
         if request is not None:
             if request.kind == "arm":

@@ -10,6 +10,7 @@ import dataclasses
 import math
 import random
 import socket
+import threading
 import time
 
 import numpy as np
@@ -27,19 +28,23 @@ from adaptive_smc.mavlink.bridge.config import (
     SetpointParams,
     SigningParams,
     TelemetryParams,
+    ThrustParams,
 )
 from adaptive_smc.mavlink.bridge.mocap import MocapSample
 from adaptive_smc.mavlink.link import signing_key
 
 pytestmark = pytest.mark.mavlink
 
-QUIET = TelemetryParams(attitude_rate_hz=0.0, local_position_rate_hz=0.0, sys_status_rate_hz=0.0)
+QUIET = TelemetryParams(attitude_rate_hz=0.0, local_position_rate_hz=0.0, sys_status_rate_hz=0.0,
+                        extended_sys_state_rate_hz=0.0)
+FIXED_THRUST = ThrustParams(hover_throttle=0.436, max_thrust_n=18.0)
+"""The double's propulsion, configured (not read from the vehicle)."""
 
 
 def _config(url: str, **changes) -> BridgeConfig:
     base = BridgeConfig(connection=ConnectionParams(url=url, heartbeat_timeout_s=1.0,
                                                     reconnect_min_s=0.1, reconnect_max_s=0.4),
-                        telemetry=QUIET, ack_timeout_s=0.3)
+                        telemetry=QUIET, ack_timeout_s=0.3, thrust=FIXED_THRUST)
     return dataclasses.replace(base, **changes)
 
 
@@ -421,3 +426,177 @@ def test_component_heartbeats_never_become_the_target():
     finally:
         camera.close()
         bridge.stop()
+
+
+# --- robustness, hover throttle and the engagement sequence (issue: real SITL) ----------------
+
+ARDUCOPTER_STABILIZE, ARDUCOPTER_GUIDED_NOGPS = 0, 20
+
+
+def _reactive(vehicle: ScriptedAutopilot) -> list[tuple[int, int]]:
+    """Make the scripted vehicle obey DO_SET_MODE and ARM/DISARM; returns the (custom_mode,
+    armed) it was in whenever ARM was accepted."""
+    armed_in: list[tuple[int, int]] = []
+
+    def on_command(msg) -> None:
+        if msg.command == 176:
+            px4 = vehicle.autopilot != MAV_AUTOPILOT_ARDUPILOTMEGA
+            vehicle.custom_mode = (int(msg.param2) << 16 | int(msg.param3) << 24 if px4
+                                   else int(msg.param2))
+        elif msg.command == 400:
+            if msg.param1 == 1.0:
+                armed_in.append((vehicle.custom_mode, 1))
+            vehicle.base_mode = 129 if msg.param1 == 1.0 else 1
+    vehicle.on_command = on_command
+    return armed_in
+
+
+def _wait_state(bridge: MavlinkBridge, state: str, timeout_s: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if bridge.status().engagement == state:
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"engagement {bridge.status().engagement!r} "
+                         f"({bridge.status().engagement_reason}), not {state!r}")
+
+
+def test_an_exception_in_a_message_handler_does_not_stop_the_receiving_thread():
+    """On SITL the node's STATUSTEXT logger raised on the second text and the receive thread
+    died: the bridge heard nothing more while the node stayed up."""
+    port = free_loopback_port()
+    odometry, errors = [], []
+
+    def failing_statustext(_severity: int, _text: str) -> None:
+        raise ValueError("Logger severity cannot be changed between calls.")
+    bridge = MavlinkBridge(_config(f"udpin:127.0.0.1:{port}"), on_odometry=odometry.append,
+                           on_statustext=failing_statustext, on_error=errors.append)
+    bridge.start()
+    vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}")
+    try:
+        assert bridge.wait_for_vehicle(5.0)
+        for severity in (6, 4, 3, 6, 2):
+            vehicle.send("statustext", severity, b"PreArm: something")
+        time.sleep(0.3)
+        vehicle.send("attitude", 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        vehicle.send("local_position_ned", 0, 1.0, 2.0, -0.5, 0.0, 0.0, 0.0)
+        deadline = time.monotonic() + 3.0
+        while not odometry and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert odometry, "the receiving thread stopped after a handler's exception"
+        status = bridge.status()
+        assert bridge.counters.handler_errors == 5
+        assert any("STATUSTEXT" in p for p in status.problems)
+        assert len(errors) == 1 and "ValueError" in errors[0]  # rate-limited report
+    finally:
+        bridge.stop()
+        vehicle.close()
+
+
+def test_hover_throttle_read_from_the_vehicle_and_a_configured_one_far_off_reported():
+    port = free_loopback_port()
+    reports: list[str] = []
+    config = _config(f"udpin:127.0.0.1:{port}", thrust=ThrustParams())  # 0 = read it
+    bridge = MavlinkBridge(config, on_error=reports.append)
+    vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}")
+    vehicle.params["MPC_THR_HOVER"] = 0.49
+    bridge.start()
+    try:
+        assert bridge.wait_for_vehicle(5.0)
+        deadline = time.monotonic() + 5.0
+        while bridge.status().hover_throttle is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert bridge.status().hover_throttle == pytest.approx(0.49, abs=1e-6)
+        _command(bridge, 1_000, 0.0, 7.848)  # the model weight hovers at the vehicle's 0.49
+        assert _last_setpoint_after(vehicle, time.monotonic()).thrust == pytest.approx(0.49,
+                                                                                      abs=1e-6)
+    finally:
+        bridge.stop()
+    port = free_loopback_port()
+    vehicle.close()
+    vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}")
+    vehicle.params["MPC_THR_HOVER"] = 0.49
+    bridge = MavlinkBridge(_config(f"udpin:127.0.0.1:{port}",
+                                   thrust=ThrustParams(hover_throttle=0.6)),
+                           on_error=reports.append)
+    bridge.start()
+    try:
+        assert bridge.wait_for_vehicle(5.0)
+        deadline = time.monotonic() + 5.0
+        while not any("off the vehicle" in r for r in reports) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert any("thrust.hover_throttle 0.600 is 22 % off the vehicle's MPC_THR_HOVER 0.490"
+                   in r for r in reports), reports
+        assert bridge.status().hover_throttle == pytest.approx(0.6)  # the YAML's value wins
+    finally:
+        bridge.stop()
+        vehicle.close()
+
+
+@pytest.mark.parametrize("pair", [{
+    "config": {"autopilot": "ardupilot", "auto_engage": True, "ardupilot_set_guid_options": True,
+               "auto_retry_s": 0.1, "controller_state_topic": ""},
+    "vehicle": {"autopilot": MAV_AUTOPILOT_ARDUPILOTMEGA}}], indirect=True)
+def test_auto_engage_never_arms_after_the_autopilot_fell_back_to_stabilize(pair):
+    """ArduCopter SITL: ~1 s after GUIDED_NOGPS was accepted it went back to STABILIZE; the
+    old sequence kept retrying ARM and armed the vehicle in STABILIZE."""
+    bridge, vehicle = pair
+    vehicle.params["GUID_OPTIONS"] = 0
+    armed_in = _reactive(vehicle)
+    reset_done = []
+
+    def fall_back_once() -> None:  # the mode switch read at "ArduPilot Ready"
+        while not reset_done:
+            if vehicle.custom_mode == ARDUCOPTER_GUIDED_NOGPS:
+                time.sleep(0.25)
+                vehicle.custom_mode = ARDUCOPTER_STABILIZE
+                reset_done.append(True)
+            time.sleep(0.01)
+    threading.Thread(target=fall_back_once, daemon=True).start()
+    _wait_state(bridge, "engaged", 15.0)
+    assert armed_in == [(ARDUCOPTER_GUIDED_NOGPS, 1)]
+    sets = [m for m in vehicle.messages("COMMAND_LONG") if m.command == 176]
+    assert len(sets) >= 2  # requested again after the fall-back
+    assert bridge.status().engaged
+
+
+@pytest.mark.parametrize("pair", [{"config": {"auto_engage": True, "auto_retry_s": 0.1}}],
+                         indirect=True)
+def test_auto_engage_waits_for_the_controllers_fresh_odometry_before_arming(pair):
+    """SITL: the bridge armed as soon as the autopilot accepted — before vehicle/odom flowed —
+    and ArduCopter disarmed the idle vehicle 10 s later."""
+    bridge, vehicle = pair
+    armed_in = _reactive(vehicle)
+    time.sleep(2.0)
+    assert armed_in == [] and bridge.status().engagement == "waiting_controller"
+    assert "no fresh odometry" in bridge.status().engagement_reason
+    for _ in range(30):
+        bridge.set_controller_ready(True)
+        time.sleep(0.1)
+        if bridge.status().engaged:
+            break
+    _wait_state(bridge, "engaged", 10.0)
+    assert armed_in == [(6 << 16, 1)]  # PX4 OFFBOARD
+
+
+@pytest.mark.parametrize("pair", [{"config": {"auto_engage": True, "auto_retry_s": 0.1,
+                                              "controller_state_topic": ""}}], indirect=True)
+def test_pilot_override_after_the_hand_over_stops_control_for_good(pair):
+    bridge, vehicle = pair
+    _reactive(vehicle)
+    _wait_state(bridge, "engaged", 10.0)
+    _command(bridge, 5_000, 0.0, 8.0)
+    vehicle.custom_mode = 3 << 16  # the pilot takes POSCTL
+    _wait_state(bridge, "overridden", 5.0)
+    time.sleep(0.2)
+    n = len(vehicle.received["SET_ATTITUDE_TARGET"])
+    vehicle.custom_mode = 6 << 16  # back in OFFBOARD: still nothing streamed or requested
+    for k in range(10):
+        _command(bridge, 6_000 + k, 0.0, 8.0)
+        time.sleep(0.1)
+    assert len(vehicle.received["SET_ATTITUDE_TARGET"]) == n
+    assert bridge.status().engagement == "overridden" and not bridge.status().engaged
+    arms = [m for m in vehicle.messages("COMMAND_LONG") if m.command == 400]
+    assert len(arms) == 1
+    ok, message = bridge.restart_engagement()  # the operator's explicit ~/engage
+    assert ok, message

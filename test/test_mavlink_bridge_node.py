@@ -38,6 +38,7 @@ def bridge_and_vehicle(node_launcher: NodeLauncher):
                                "-p", "ack_timeout_s:=0.3", params_file=None)
     node.wait_for_output("mavlink_bridge: udpin")
     vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}", system=3, component=1)
+    vehicle.params["MPC_THR_HOVER"] = 0.5  # read at connect: 7.848 N at 0.5 → 15.696 N max
     vehicle.wait_for("HEARTBEAT", timeout_s=10.0)
     yield node, vehicle
     vehicle.close()
@@ -75,9 +76,9 @@ def test_commands_become_attitude_targets_and_telemetry_comes_back(bridge_and_ve
     for k in range(30):  # DDS matching may lose the first few
         _publish_command(ros_client, attitude_pub, wrench_pub, 1_000_000 + k, math.pi / 2, 9.0)
         time.sleep(0.02)
-        if targets_with_thrust(9.0 / 18.0):
+        if targets_with_thrust(9.0 / 15.696):
             break
-    sp = wait_until(lambda: targets_with_thrust(9.0 / 18.0), 5.0, "the paired command")[-1]
+    sp = wait_until(lambda: targets_with_thrust(9.0 / 15.696), 5.0, "the paired command")[-1]
     assert (sp.target_system, sp.target_component, sp.type_mask) == (3, 1, 7)
     assert sp.q == pytest.approx([1.0, 0.0, 0.0, 0.0], abs=1e-6)  # ENU north = NED yaw 0
 
@@ -209,3 +210,22 @@ def test_controller_engaged_by_the_bridges_vehicle_state(bridge_and_vehicle, nod
     finally:
         running.clear()
         feeder.join(timeout=2.0)
+
+
+def test_mixed_severity_statustext_does_not_deafen_the_node(bridge_and_vehicle,
+                                                            ros_client: RosClient):
+    """Real ArduCopter boots with texts of changing severity; rclpy raised "Logger severity
+    cannot be changed between calls" on the second one and the bridge heard nothing more."""
+    node, vehicle = bridge_and_vehicle
+    odom_log = ros_client.subscribe(Odometry, "vehicle/odom", sensor_qos())
+    for severity in (6, 6, 4, 3, 6, 2, 7, 5):
+        vehicle.send("statustext", severity, f"boot text at severity {severity}".encode())
+        time.sleep(0.05)
+    time.sleep(0.5)
+    for _ in range(20):
+        vehicle.send("attitude", 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        vehicle.send("local_position_ned", 0, 1.0, 2.0, -0.5, 0.0, 0.0, 0.0)
+        time.sleep(0.05)
+    odom_log.wait_for(1, timeout_s=5.0)
+    node.wait_for_output("boot text at severity 2")
+    assert node.alive()

@@ -2,13 +2,18 @@
 
 Subscribes ``cmd/attitude`` (geometry_msgs/QuaternionStamped) and ``cmd/wrench``
 (geometry_msgs/WrenchStamped, ``force.z`` = collective thrust [N]), paired by stamp into
-SET_ATTITUDE_TARGET; with ``mocap.enabled`` also ``odom`` (nav_msgs/Odometry, sensor-data
-QoS), forwarded as ODOMETRY / VISION_POSITION_ESTIMATE. Publishes ``vehicle/odom``
-(nav_msgs/Odometry, ENU/FLU, the autopilot's own estimate — remap the controller's ``odom``
-to it to fly without mocap), ``vehicle/state`` (diagnostic_msgs/DiagnosticStatus: mode, armed,
-link, stream; 2 Hz), ``vehicle/battery`` (sensor_msgs/BatteryState) and ``/diagnostics``
-(1 Hz). Services (std_srvs/Trigger): ``~/arm``, ``~/disarm``, ``~/start_offboard`` — each
-answers with the autopilot's COMMAND_ACK result. All MAVLink work is in
+SET_ATTITUDE_TARGET — or, with ``setpoint.mode: position``, ``cmd/position``
+(geometry_msgs/PoseStamped, world ENU) into SET_POSITION_TARGET_LOCAL_NED; with
+``mocap.enabled`` also ``odom`` (nav_msgs/Odometry, sensor-data QoS), forwarded as ODOMETRY /
+VISION_POSITION_ESTIMATE; and ``controller_state_topic`` (diagnostic_msgs/DiagnosticStatus,
+the controller's ``controller/state``: its ``odometry_fresh`` gates the engagement).
+Publishes ``vehicle/odom`` (nav_msgs/Odometry, ENU/FLU, the autopilot's own estimate — remap
+the controller's ``odom`` to it to fly without mocap), ``vehicle/state``
+(diagnostic_msgs/DiagnosticStatus: mode, armed, engagement, engaged, landed state, link,
+stream; 2 Hz and at every engagement change), ``vehicle/battery`` (sensor_msgs/BatteryState)
+and ``/diagnostics`` (1 Hz). Services (std_srvs/Trigger): ``~/arm``, ``~/disarm``,
+``~/start_offboard`` — each answers with the autopilot's COMMAND_ACK result — and
+``~/engage`` (restart the engagement sequence after it ended). All MAVLink work is in
 :mod:`adaptive_smc.mavlink.bridge`; NED/FRD never leaves that package.
 """
 
@@ -20,7 +25,7 @@ import threading
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import QuaternionStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, QuaternionStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -28,7 +33,9 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import BatteryState
 from std_srvs.srv import Trigger
 
+from ..core.numeric import SCALAR as SCALAR_OPS
 from ..core.plant.sensors import Odometry as OdometrySample
+from ..core.rotations import euler_from_quaternion
 from ..mavlink.bridge import BridgeStatus, MavlinkBridge
 from ..mavlink.bridge.telemetry import VehicleOdometry
 from ..params.bridge import BRIDGE_SCHEMA
@@ -36,9 +43,7 @@ from .conversions import mocap_sample, odometry_msg, stamp_ns, time_msg
 from .ros_params import SchemaParameters
 from .runner import run
 
-_LOG_BY_SEVERITY = {0: "error", 1: "error", 2: "error", 3: "error", 4: "warning",
-                    5: "info", 6: "info", 7: "debug"}
-"""MAV_SEVERITY (EMERGENCY … DEBUG) → ROS logger level."""
+MAV_SEVERITY_ERROR, MAV_SEVERITY_WARNING, MAV_SEVERITY_DEBUG = 3, 4, 7
 
 
 def _level(status: BridgeStatus) -> int:
@@ -109,14 +114,21 @@ class MavlinkBridgeNode(Node):
         self._battery_pub = self.create_publisher(BatteryState, "vehicle/battery", 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._bridge = MavlinkBridge(config, on_odometry=self._publish_vehicle_odom,
-                                     on_statustext=self._log_statustext)
+                                     on_statustext=self._log_statustext,
+                                     on_error=self._log_error,
+                                     on_engagement=self._on_engagement)
         self.create_subscription(QuaternionStamped, "cmd/attitude", self._on_attitude, 10)
         self.create_subscription(WrenchStamped, "cmd/wrench", self._on_wrench, 10)
+        self.create_subscription(PoseStamped, "cmd/position", self._on_position, 10)
+        if config.controller_state_topic:
+            self.create_subscription(DiagnosticStatus, config.controller_state_topic,
+                                     self._on_controller_state, 10)
         if config.mocap.enabled:
             self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
         commands = self._bridge.commands
         self._service_host = _ServiceHost(self, {"arm": commands.arm, "disarm": commands.disarm,
-                                                 "start_offboard": commands.start_offboard})
+                                                 "start_offboard": commands.start_offboard,
+                                                 "engage": self._bridge.restart_engagement})
         self.create_timer(0.5, self._publish_state)
         self.create_timer(1.0, self._publish_diagnostics)
         self._bridge.start()
@@ -133,6 +145,20 @@ class MavlinkBridgeNode(Node):
     def _on_wrench(self, msg: WrenchStamped) -> None:
         self._bridge.submit_thrust(stamp_ns(msg.header.stamp), msg.wrench.force.z)
 
+    def _on_position(self, msg: PoseStamped) -> None:
+        p, o = msg.pose.position, msg.pose.orientation
+        yaw = euler_from_quaternion(SCALAR_OPS, o.w, o.x, o.y, o.z)[2]
+        self._bridge.submit_position(stamp_ns(msg.header.stamp), (p.x, p.y, p.z), yaw)
+
+    def _on_controller_state(self, msg: DiagnosticStatus) -> None:
+        values = {kv.key: kv.value for kv in msg.values}
+        self._bridge.set_controller_ready(values.get("odometry_fresh") == "True")
+
+    def _on_engagement(self, state: str) -> None:
+        status = self._bridge.status()
+        self.get_logger().info(f"engagement: {state} ({status.engagement_reason})")
+        self._publish_state()
+
     def _on_odom(self, msg: Odometry) -> None:
         self._bridge.submit_mocap(mocap_sample(msg))
 
@@ -143,8 +169,21 @@ class MavlinkBridgeNode(Node):
         self._odom_pub.publish(odometry_msg(self.get_clock().now().nanoseconds, sample))
 
     def _log_statustext(self, severity: int, text: str) -> None:
-        log = getattr(self.get_logger(), _LOG_BY_SEVERITY.get(severity, "info"))
-        log(f"vehicle: {text}")
+        """STATUSTEXT at the matching ROS severity. One call site per severity: rclpy caches
+        a call site's severity and raises when one site logs at another ("Logger severity
+        cannot be changed between calls"), which killed the receive thread on SITL."""
+        logger, message = self.get_logger(), f"vehicle: {text}"
+        if severity <= MAV_SEVERITY_ERROR:
+            logger.error(message)
+        elif severity == MAV_SEVERITY_WARNING:
+            logger.warning(message)
+        elif severity >= MAV_SEVERITY_DEBUG:
+            logger.debug(message)
+        else:
+            logger.info(message)
+
+    def _log_error(self, report: str) -> None:
+        self.get_logger().warning(report)
 
     def _publish_state(self) -> None:
         status = self._bridge.status()
@@ -157,6 +196,9 @@ class MavlinkBridgeNode(Node):
             ("autopilot", status.autopilot), ("mode", status.mode),
             ("armed", str(status.armed)), ("in_offboard", str(status.in_offboard)),
             ("stream", status.stream), ("link", status.link),
+            ("engagement", status.engagement), ("engagement_reason", status.engagement_reason),
+            ("engaged", str(status.engaged)), ("landed_state", status.landed_state),
+            ("hover_throttle", _optional(status.hover_throttle, ".3f")),
             ("battery_voltage_v", _optional(status.battery_voltage_v)),
             ("last_statustext", status.last_statustext))]
         self._state_pub.publish(msg)
@@ -185,6 +227,7 @@ class MavlinkBridgeNode(Node):
             "unpaired_commands": str(s.unpaired), "late_commands": str(s.late),
             "mocap_sent": str(c.mocap_sent), "mocap_rejected": str(c.mocap_rejected),
             "heartbeats_lost": str(c.heartbeats_lost), "link_reopened": str(lc.reopened),
+            "handler_errors": str(c.handler_errors), "engagement": s.engagement,
             "rx_accepted": str(lc.accepted), "rx_bad_data": str(lc.bad_data),
             "rx_signature_rejected": str(lc.signature_rejected),
             "rx_other_system": str(lc.other_system), "tx_messages": str(lc.sent),

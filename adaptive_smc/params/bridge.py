@@ -12,7 +12,7 @@ from __future__ import annotations
 from ..mavlink.autopilot import PROFILES
 from ..mavlink.bridge.config import BridgeConfig
 from ..mavlink.bridge.mocap import MOCAP_FRAMES, MOCAP_MESSAGES
-from ..mavlink.bridge.setpoint import ATTITUDE_MODES
+from ..mavlink.bridge.setpoint import SETPOINT_MODES
 from ..mavlink.link import LinkError, validate_url
 from ..mavlink.thrust_model import CURVES
 from .nodes import NodeSchema
@@ -50,9 +50,10 @@ BRIDGE_SPECS: dict[str, ParamSpec] = {
                            choices=("auto", *PROFILES), read_only=True),
     "setpoint.rate_hz": _range("SET_ATTITUDE_TARGET stream rate, at least [Hz]", 50.0, 1000.0,
                                read_only=True),
-    "setpoint.mode": ParamSpec("attitude target, or body rates from an attitude P loop on the "
-                               "bridge (all three rate bits used together)",
-                               choices=ATTITUDE_MODES, read_only=True),
+    "setpoint.mode": ParamSpec("attitude target, body rates from an attitude P loop on the "
+                               "bridge (all three rate bits used together), or position "
+                               "targets from cmd/position (the autopilot's position loop)",
+                               choices=SETPOINT_MODES, read_only=True),
     "setpoint.body_rate_gain": _range("body_rate mode: attitude P gain (roll, pitch, yaw) [1/s]",
                                       0.0, 50.0, exclusive=True, read_only=True),
     "setpoint.command_timeout_s": _range("commands older than this are stale [s]", 0.01, 10.0,
@@ -62,10 +63,15 @@ BRIDGE_SPECS: dict[str, ParamSpec] = {
                                        choices=("stop", "hold"), read_only=True),
     "setpoint.idle_throttle": _range("throttle of the pre-command (idle) stream [0..1]", 0.0,
                                      1.0, read_only=True),
-    "thrust.hover_throttle": _range("throttle that hovers the vehicle (MPC_THR_HOVER, "
-                                    "MOT_THST_HOVER) [0..1]", 0.0, 1.0, exclusive=True, **_RO),
-    "thrust.max_thrust_n": _range("total thrust at throttle 1, nominal voltage [N]", 0.0, 1e4,
-                                  exclusive=True, read_only=True),
+    "thrust.hover_throttle": _range("throttle that hovers the vehicle [0..1); 0 = read from "
+                                    "the vehicle (MPC_THR_HOVER, MOT_THST_HOVER)", 0.0, 0.99,
+                                    **_RO),
+    "thrust.max_thrust_n": _range("total thrust at throttle 1, nominal voltage [N]; 0 = "
+                                  "hover_thrust_n / f(hover_throttle)", 0.0, 1e4,
+                                  read_only=True),
+    "thrust.hover_thrust_n": _range("the controller's model weight m g [N], the thrust at the "
+                                    "hover throttle when max_thrust_n is 0", 0.0, 1e4,
+                                    exclusive=True, read_only=True),
     "thrust.curve": ParamSpec("throttle curve f(u)", choices=CURVES, read_only=True),
     "thrust.coefficients": _range("polynomial curve: c0..c3 of f(u) = Σ c_k u^k (Σ c_k = 1)",
                                   -10.0, 10.0, read_only=True),
@@ -81,6 +87,8 @@ BRIDGE_SPECS: dict[str, ParamSpec] = {
     "telemetry.local_position_rate_hz": _rate("LOCAL_POSITION_NED rate requested (0 = leave)"),
     "telemetry.sys_status_rate_hz": _rate("SYS_STATUS rate requested (0 = leave)"),
     "telemetry.odometry_rate_hz": _rate("ODOMETRY rate requested (0 = leave)"),
+    "telemetry.extended_sys_state_rate_hz": _rate("EXTENDED_SYS_STATE (landed state) rate "
+                                                  "requested (0 = leave)"),
     "ekf_origin.enabled": ParamSpec("send SET_GPS_GLOBAL_ORIGIN on link up", **_RO),
     "ekf_origin.latitude_deg": _range("origin latitude [deg]", -90.0, 90.0, read_only=True),
     "ekf_origin.longitude_deg": _range("origin longitude [deg]", -180.0, 180.0, read_only=True),
@@ -94,7 +102,16 @@ BRIDGE_SPECS: dict[str, ParamSpec] = {
     "ack_timeout_s": _range("wait for each COMMAND_ACK / PARAM_VALUE [s]", 0.05, 30.0,
                             read_only=True),
     "command_attempts": _range("sends of a command before giving up", 1, 20, read_only=True),
-    "auto_engage": ParamSpec("on link up: offboard mode then arm, automatically", **_RO),
+    "auto_engage": ParamSpec("engage by itself: (ArduPilot GUID_OPTIONS,) offboard mode "
+                             "confirmed, arm, confirm, hand over (docs/mavlink.md, "
+                             "Engagement); false: the operator arms, the bridge confirms",
+                             **_RO),
+    "auto_confirm_heartbeats": _range("consecutive HEARTBEATs that must show the offboard mode "
+                                      "(and armed in it) before the next step", 1, 20,
+                                      read_only=True),
+    "controller_state_topic": ParamSpec("the controller's state (diagnostic_msgs/"
+                                        "DiagnosticStatus): engage only while it reports "
+                                        "fresh odometry; '' = don't wait for it", **_RO),
     "auto_timeout_s": _range("give the automatic sequence this long [s]", 1.0, 3600.0,
                              read_only=True),
     "auto_retry_s": _range("retry period of a refused step (e.g. arming before the EKF is "
@@ -118,7 +135,7 @@ def _check(p: BridgeConfig) -> None:
         raise ParameterError("connection.reconnect_min_s: must be ≤ connection.reconnect_max_s "
                              f"({p.connection.reconnect_max_s:g})")
     try:
-        p.thrust_model()
+        p.thrust_model(vehicle_hover_throttle=0.5)  # the curve, whatever the hover
     except ValueError as exc:
         raise ParameterError(f"thrust: {exc}") from None
     try:

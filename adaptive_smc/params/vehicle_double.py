@@ -27,11 +27,22 @@ DOUBLE_SPECS: dict[str, ParamSpec] = {
     "autopilot": ParamSpec("autopilot to imitate", choices=AUTOPILOTS, read_only=True),
     "system_id": ParamSpec("MAVLink system id (component id is 1)", low=1, high=255,
                            read_only=True),
+    "wait_for_client": ParamSpec("send nothing until a first MAVLink message arrives; the boot "
+                                 "clock starts then (ArduCopter SITL waits for its client)",
+                                 read_only=True),
+    "boot_ready_s": _seconds("ArduPilot: boot → 'ArduPilot Ready' [s]", 60.0),
+    "mode_reset_s": ParamSpec("ArduPilot: 'ArduPilot Ready' → back in its boot mode (STABILIZE) "
+                              "once, an earlier mode request lost [s]; < 0 = never", low=-1.0,
+                              high=60.0, read_only=True),
     "ekf_ready_delay_s": _seconds("boot → estimator ready, arming allowed [s] (ArduCopter "
                                   "SITL ≈ 25)"),
+    "gps_position_delay_s": _seconds("boot → position from the vehicle's own GPS, no mocap "
+                                     "needed [s] (SITL 10–40); 0 = no GPS"),
     "ground_wait_s": _seconds("arming → earliest take-off [s] (ArduCopter SITL ≈ 4)", 60.0),
     "auto_disarm_s": _seconds("armed on the ground this long → disarm [s] (DISARM_DELAY, "
-                              "COM_DISARM_PRFLT)"),
+                              "COM_DISARM_PRFLT); ArduPilot also after a touchdown"),
+    "land_disarm_s": _seconds("PX4 COM_DISARM_LAND: landed after a flight this long → disarm "
+                              "[s]; 0 = never", 60.0),
     "guided_timeout_s": ParamSpec("ArduPilot GUID_TIMEOUT: no setpoint → level, hold "
                                   "altitude [s]", low=0.1, high=5.0, read_only=True),
     "guided_options": ParamSpec("ArduPilot GUID_OPTIONS at boot (8: thrust is thrust, not a "

@@ -19,6 +19,16 @@ Setpoint stream states (``stream`` in :class:`BridgeStatus`):
   ``GUID_TIMEOUT``); with ``hold`` a level attitude at the last heading and the hover throttle
   is streamed.
 
+Engagement (:mod:`.engagement`): a third thread runs the explicit state machine that takes
+the vehicle — controller ready, mode confirmed, armed in it, handed over — and supervises it
+afterwards (pilot override, disarm, link loss are final: the bridge never re-takes a vehicle by
+itself; :meth:`MavlinkBridge.restart_engagement` is the operator's way back). In a final state
+the setpoint stream stops.
+
+Robustness: no exception in a message handler or a callback stops a thread; each is counted
+(``handler_errors``), reported to ``on_error`` (at most one report per
+:data:`ERROR_REPORT_PERIOD_S` per kind) and the loop goes on.
+
 Link supervision: the vehicle's HEARTBEAT older than ``heartbeat_timeout_s`` → link ``lost``
 (reported as ERROR) and the link is reopened with exponential back-off
 (``reconnect_min_s`` … ``reconnect_max_s``) until a HEARTBEAT arrives again; then the message
@@ -28,6 +38,7 @@ threads; failures are counted and reported in :class:`BridgeStatus`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
@@ -42,10 +53,12 @@ from ...core.vehicle import VehicleParams
 from ..autopilot import AutopilotProfile, profile_named
 from ..frames import attitude_enu_flu_to_ned_frd
 from ..link import LinkCounters, MavlinkLink
-from ..thrust_model import ThrottleCounter
+from ..thrust_model import ThrottleCounter, ThrustModel
 from .commands import Transactions
 from .config import BridgeConfig
+from .engagement import Engagement, Request, VehicleView
 from .mocap import MocapSample, odometry_fields, sample_is_finite, vision_position_fields
+from .position_target import PositionTarget, position_target
 from .setpoint import (
     ATTITUDE_IGNORE,
     RATES_IGNORE,
@@ -69,6 +82,14 @@ carry the autopilot's MAV_AUTOPILOT (PX4's camera and gimbal components do)."""
 MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
 HEARTBEAT_PERIOD_S = 1.0
+ERROR_REPORT_PERIOD_S = 5.0
+"""At most one ``on_error`` report per kind of failure in this time [s]."""
+CONTROLLER_REPORT_TIMEOUT_S = 1.0
+"""The controller's readiness report counts this long [s]."""
+HOVER_MISMATCH = 0.10
+"""A configured hover throttle this far (relative) from the vehicle's is reported."""
+LANDED_STATES = ("undefined", "on_ground", "in_air", "takeoff", "landing")
+"""MAV_LANDED_STATE by value."""
 
 
 @dataclass
@@ -83,6 +104,7 @@ class BridgeCounters:
     mocap_decimated: int = 0
     mocap_rejected: int = 0
     heartbeats_lost: int = 0
+    handler_errors: int = 0
 
 
 @dataclass
@@ -109,6 +131,11 @@ class BridgeStatus:
     refused_intervals: dict[str, str]
     problems: list[str]
     last_statustext: str
+    engagement: str = "waiting_link"
+    engagement_reason: str = ""
+    engaged: bool = False
+    landed_state: str = "undefined"
+    hover_throttle: float | None = None
 
 
 class MavlinkBridge:
@@ -119,14 +146,19 @@ class MavlinkBridge:
         on_odometry: called (receiving thread) with each :class:`VehicleOdometry`.
         on_statustext: called with (severity, text) of each STATUSTEXT.
         link: an already constructed link (tests); default: from ``config``.
+        on_error: called with a one-line report of a failure that was caught (rate-limited).
+        on_engagement: called with the new engagement state name on every change.
     """
 
     def __init__(self, config: BridgeConfig,
                  on_odometry: Callable[[VehicleOdometry], None] | None = None,
                  on_statustext: Callable[[int, str], None] | None = None,
-                 link: MavlinkLink | None = None) -> None:
+                 link: MavlinkLink | None = None,
+                 on_error: Callable[[str], None] | None = None,
+                 on_engagement: Callable[[str], None] | None = None) -> None:
         self.config = config
-        self._thrust_model = config.thrust_model()
+        self._thrust_model: ThrustModel | None = config.thrust_model()
+        self._vehicle_hover: float | None = None
         self._forced: AutopilotProfile | None = (
             None if config.autopilot == "auto" else profile_named(config.autopilot))
         self.link = link or MavlinkLink(config.connection.url, config.connection.source_system,
@@ -136,7 +168,8 @@ class MavlinkBridge:
             self.link.accept_system = config.connection.target_system
         self.telemetry = VehicleTelemetry(profile=self._forced)
         self.counters = BridgeCounters()
-        self.throttle = ThrottleCounter(self._thrust_model)
+        self.throttle: ThrottleCounter | None = (
+            None if self._thrust_model is None else ThrottleCounter(self._thrust_model))
         self.pairer = CommandPairer()
         self.rates = RateMeter()
         gain = tuple(config.setpoint.body_rate_gain)
@@ -149,6 +182,14 @@ class MavlinkBridge:
             last_statustext=lambda: self.telemetry.last_statustext)
         self._on_odometry = on_odometry
         self._on_statustext = on_statustext
+        self._on_error = on_error
+        self._on_engagement = on_engagement
+        self._error_reported: dict[str, float] = {}
+        self.engagement: Engagement | None = None
+        self._heartbeats = 0
+        self.landed_state = "undefined"
+        self._controller_ready = (False, -math.inf)
+        self._last_position: PositionTarget | None = None
         self._lock = threading.RLock()
         self._running = False
         self._threads: list[threading.Thread] = []
@@ -176,9 +217,8 @@ class MavlinkBridge:
                                           daemon=True),
                          threading.Thread(target=self._stream_loop, name="mavlink-stream",
                                           daemon=True)]
-        if self.config.auto_engage:
-            self._threads.append(threading.Thread(target=self._auto_engage, name="mavlink-engage",
-                                                  daemon=True))
+        self._threads.append(threading.Thread(target=self._engage_loop, name="mavlink-engage",
+                                              daemon=True))
         for thread in self._threads:
             thread.start()
 
@@ -204,12 +244,34 @@ class MavlinkBridge:
         """A ``cmd/wrench`` message's collective thrust ``force.z`` [N]."""
         self._submit(self.pairer.add_thrust(stamp_ns, thrust_n))
 
-    def _submit(self, pair: PairedCommand | None) -> None:
-        if pair is None:
+    def submit_position(self, stamp_ns: int, position_enu_m, yaw_enu_rad: float) -> None:
+        """A ``cmd/position`` message (``setpoint.mode: position``): world ENU [m], yaw [rad]."""
+        if self.config.setpoint.mode != "position":
             return
         with self._lock:
             self.counters.commands += 1
             try:
+                target = position_target(position_enu_m, yaw_enu_rad)
+            except ValueError as exc:
+                self.counters.commands_rejected += 1
+                self._problems["command"] = str(exc)
+                return
+            self._problems.pop("command", None)
+            self._last_position = target
+            self._last_command_s = time.monotonic()
+            self._commanded = True
+            self._stale = False
+            self._send_position(target)
+
+    def _submit(self, pair: PairedCommand | None) -> None:
+        if pair is None or self.config.setpoint.mode == "position":
+            return
+        with self._lock:
+            self.counters.commands += 1
+            try:
+                if self.throttle is None:
+                    raise CommandError("thrust model unknown: the vehicle's hover throttle has "
+                                       "not been read yet (thrust.hover_throttle = 0)")
                 target = self._target_for(pair)
             except CommandError as exc:
                 self.counters.commands_rejected += 1
@@ -224,7 +286,8 @@ class MavlinkBridge:
 
     def _target_for(self, pair: PairedCommand) -> AttitudeTarget:
         voltage = (self.telemetry.battery_voltage_v
-                   if self._thrust_model.battery_compensation else None)
+                   if self._thrust_model is not None and self._thrust_model.battery_compensation
+                   else None)
         if self.config.setpoint.mode == "attitude":
             return attitude_target(pair.q_enu_flu_wxyz, pair.thrust_n, self.throttle, voltage)
         current = self.telemetry.attitude_enu_flu_wxyz
@@ -261,8 +324,27 @@ class MavlinkBridge:
 
     # --- setpoint stream ---------------------------------------------------------------------
 
+    def _send_position(self, target: PositionTarget) -> None:
+        if self._target is None or not self.link.is_open or self._stopped_for_good():
+            return
+        try:
+            msg = self.link.mav.set_position_target_local_ned_encode(
+                int((time.monotonic() - self._t0) * 1000) & 0xFFFFFFFF, self._target[0],
+                self._target[1], target.frame, target.type_mask, *target.position_ned_m,
+                0.0, 0.0, 0.0, 0.0, 0.0, 0.0, target.yaw_ned_rad, 0.0)
+        except ConnectionError:
+            return
+        if self.link.send(msg):
+            self.counters.setpoints_sent += 1
+            self._last_sent_s = time.monotonic()
+
+    def _stopped_for_good(self) -> bool:
+        """The engagement ended (override, disarm, link loss, timeout): nothing is streamed, so
+        a pilot switching back to the offboard mode gets no stale or idle setpoint."""
+        return self.engagement is not None and self.engagement.finished
+
     def _send_setpoint(self, target: AttitudeTarget) -> None:
-        if self._target is None or not self.link.is_open:
+        if self._target is None or not self.link.is_open or self._stopped_for_good():
             return
         try:
             msg = self.link.mav.set_attitude_target_encode(
@@ -306,11 +388,17 @@ class MavlinkBridge:
                 self.counters.stale_events += 1
             if now - self._last_sent_s < 1.0 / self.config.setpoint.rate_hz:
                 return
+            if self._stopped_for_good():
+                self._stream_since = None
+                return
+            if self.config.setpoint.mode == "position":
+                self._stream_position(state, now)
+                return
             if state == "controller":
                 target = self._last_target
             elif state == "idle":
                 target = self._level_target(self.config.setpoint.idle_throttle)
-            elif self.config.setpoint.stale_action == "hold":
+            elif self.config.setpoint.stale_action == "hold" and self._thrust_model is not None:
                 target = self._level_target(self._thrust_model.hover_throttle)
             else:
                 self._stream_since = None
@@ -318,6 +406,24 @@ class MavlinkBridge:
             if self._stream_since is None:
                 self._stream_since = now
             self._send_setpoint(target)
+
+    def _stream_position(self, state: str, now: float) -> None:
+        """Position mode: the last target; idle = where the vehicle is (hold it there)."""
+        if state == "controller" or (state == "stale" and self.config.setpoint.stale_action
+                                     == "hold"):
+            target = self._last_position
+        elif state == "idle" and self.telemetry.odometry is not None:
+            odometry = self.telemetry.odometry
+            yaw = float(quat_to_euler_zyx(np.array(odometry.orientation_wxyz))[2])
+            target = position_target(odometry.position_m, yaw)
+        else:
+            target = None
+        if target is None:
+            self._stream_since = None
+            return
+        if self._stream_since is None:
+            self._stream_since = now
+        self._send_position(target)
 
     def _stream_loop(self) -> None:
         period = 1.0 / self.config.setpoint.rate_hz
@@ -329,7 +435,7 @@ class MavlinkBridge:
                     MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE))
                 next_beat = now + HEARTBEAT_PERIOD_S
             if self._target is not None:
-                self._stream_tick(now)
+                self._guarded("stream", self._stream_tick, now)
             time.sleep(min(period / 2.0, 0.005))
 
     # --- receiving, supervision --------------------------------------------------------------
@@ -354,13 +460,14 @@ class MavlinkBridge:
                 self.link.close()
                 continue
             for msg in messages:
-                self._handle(msg, time.monotonic())
+                self._guarded(f"handling {msg.get_type()}", self._handle, msg,
+                              time.monotonic())
             if self._link_state == "up":
                 backoff = self.config.connection.reconnect_min_s
             if self._configure_pending:
                 self._configure_pending = False
-                threading.Thread(target=self.commands.configure, name="mavlink-configure",
-                                 daemon=True).start()
+                threading.Thread(target=self._guarded, args=("configure", self._configure),
+                                 name="mavlink-configure", daemon=True).start()
 
     def _needs_reopen(self, now: float, next_open: float) -> bool:
         """Closed link; heartbeat just lost; or still lost when the back-off has run out."""
@@ -402,6 +509,10 @@ class MavlinkBridge:
             self._emit(self.telemetry.on_odometry(msg))
         elif kind == "SYS_STATUS":
             self.telemetry.on_sys_status(msg)
+        elif kind == "EXTENDED_SYS_STATE":
+            state = int(msg.landed_state)
+            self.landed_state = LANDED_STATES[state] if 0 <= state < len(LANDED_STATES) \
+                else "undefined"
         elif kind == "STATUSTEXT":
             text = self.telemetry.on_statustext(msg)
             if self._on_statustext is not None:
@@ -422,6 +533,7 @@ class MavlinkBridge:
         elif source != self._target:
             return
         was = self._link_state
+        self._heartbeats += 1
         self._last_heartbeat = now
         self._link_state = "up"
         self.telemetry.on_heartbeat(msg, self._forced)
@@ -446,24 +558,122 @@ class MavlinkBridge:
         since = self._stream_since
         return 0.0 if since is None else time.monotonic() - since
 
-    # --- automatic engagement ------------------------------------------------------------------
+    # --- robustness --------------------------------------------------------------------------
 
-    def _auto_engage(self) -> None:
-        """Optional sequence: wait for the vehicle, stream, offboard, arm (retrying the arm
-        while the autopilot refuses it, e.g. until its estimator is ready)."""
-        if not self.wait_for_vehicle(self.config.auto_timeout_s) or not self._running:
+    def _guarded(self, what: str, call, *args) -> None:
+        """``call(*args)``; an exception is counted, reported (rate-limited) and swallowed."""
+        try:
+            call(*args)
+        except Exception as exc:  # a thread must survive any handler failure
+            self.counters.handler_errors += 1
+            report = f"{what}: {type(exc).__name__}: {exc}"
+            self._problems["handler"] = report
+            now = time.monotonic()
+            kind = what.split(" ")[-1]
+            if self._on_error is not None and \
+                    now - self._error_reported.get(kind, -math.inf) >= ERROR_REPORT_PERIOD_S:
+                self._error_reported[kind] = now
+                with contextlib.suppress(Exception):  # a failing reporter changes nothing
+                    self._on_error(f"{report} (caught; {self.counters.handler_errors} so far)")
+
+    # --- vehicle set-up ----------------------------------------------------------------------
+
+    def _configure(self) -> None:
+        """After every link (re)gain: message intervals, EKF origin, the hover throttle."""
+        self.commands.configure()
+        name, value = self.commands.read_hover_throttle()
+        if value is None or not 0.0 < value < 1.0:
+            if self.config.thrust.hover_throttle == 0.0:
+                self._problems["hover"] = (f"{name}: no usable answer ({value}); set "
+                                           "thrust.hover_throttle")
             return
-        deadline = time.monotonic() + self.config.auto_timeout_s
-        steps = [self.commands.start_offboard, self.commands.arm]
-        while steps and self._running and time.monotonic() < deadline:
-            ok, message = steps[0]()
-            self._problems["engage"] = message
-            if ok:
-                steps.pop(0)
-            else:
-                time.sleep(self.config.auto_retry_s)
-        if not steps:
+        self._problems.pop("hover", None)
+        self._vehicle_hover = float(value)
+        configured = self.config.thrust.hover_throttle
+        if configured and abs(configured - value) > HOVER_MISMATCH * value:
+            message = (f"thrust.hover_throttle {configured:.3f} is "
+                       f"{100 * abs(configured - value) / value:.0f} % off the vehicle's {name} "
+                       f"{value:.3f}")
+            self._problems["hover_mismatch"] = message
+            if self._on_error is not None:
+                self._on_error(message)
+        with self._lock:
+            if self._thrust_model is None:
+                self._thrust_model = self.config.thrust_model(self._vehicle_hover)
+                self.throttle = ThrottleCounter(self._thrust_model)
+
+    # --- engagement --------------------------------------------------------------------------
+
+    def set_controller_ready(self, ready: bool) -> None:
+        """The controller's report: fresh, finite odometry (``controller/state``)."""
+        self._controller_ready = (bool(ready), time.monotonic())
+
+    def restart_engagement(self) -> tuple[bool, str]:
+        """The operator's explicit ``~/engage``: start the engagement sequence again."""
+        if self.engagement is None:
+            return False, "engage: no autopilot heartbeat yet"
+        if not self.engagement.finished:
+            return False, f"engage: already {self.engagement.state} ({self.engagement.reason})"
+        self.engagement.restart(time.monotonic())
+        self._notify_engagement()
+        return True, "engage: sequence restarted"
+
+    def _view(self, now: float) -> VehicleView:
+        ready, at = self._controller_ready
+        controller_ready = (not self.config.controller_state_topic
+                            or (ready and now - at <= CONTROLLER_REPORT_TIMEOUT_S))
+        position_mode = self.config.setpoint.mode == "position"
+        return VehicleView(link_up=self._link_state == "up", heartbeats=self._heartbeats,
+                           mode=self.telemetry.mode, armed=self.telemetry.armed,
+                           controller_ready=controller_ready,
+                           thrust_ready=position_mode or self._thrust_model is not None)
+
+    def _engage_loop(self) -> None:
+        """Run the engagement state machine (:mod:`.engagement`) until stopped."""
+        while self._running and self._profile() is None:
+            time.sleep(0.05)
+        mode = self.commands.offboard_mode()
+        if not self._running or mode is None:
+            return
+        self.engagement = Engagement(mode, automatic=self.config.auto_engage,
+                                     confirm_heartbeats=self.config.auto_confirm_heartbeats,
+                                     retry_s=self.config.auto_retry_s,
+                                     timeout_s=(self.config.auto_timeout_s
+                                                if self.config.auto_engage else 0.0),
+                                     start_s=time.monotonic())
+        self._notify_engagement()
+        while self._running:
+            self._guarded("engagement", self._engage_tick)
+            time.sleep(0.02)
+
+    def _engage_tick(self) -> None:
+        machine = self.engagement
+        before = machine.state
+        request = machine.step(self._view(time.monotonic()), time.monotonic())
+        if request is not None:
+            accepted, message = self._perform(request)
+            machine.answered(request, accepted, message, time.monotonic())
+        if machine.state != before:
+            self._notify_engagement()
+
+    def _perform(self, request: Request) -> tuple[bool, str]:
+        if request.kind == "setup":
+            why = self.commands.check_offboard_ready()
+            return why is None, why or "checks passed"
+        if request.kind == "set_mode":
+            return self.commands.set_offboard_mode()
+        if request.kind == "arm":
+            return self.commands.arm()
+        return self.commands.disarm()
+
+    def _notify_engagement(self) -> None:
+        machine = self.engagement
+        if machine.finished or machine.state in ("waiting_link", "waiting_controller"):
+            self._problems["engage"] = f"engagement {machine.state}: {machine.reason}"
+        else:
             self._problems.pop("engage", None)
+        if self._on_engagement is not None:
+            self._on_engagement(machine.state)
 
     # --- status ------------------------------------------------------------------------------
 
@@ -472,6 +682,7 @@ class MavlinkBridge:
         now = time.monotonic()
         age = None if self._last_heartbeat is None else now - self._last_heartbeat
         profile = self._profile()
+        machine = self.engagement
         stream = self.stream_state(now)
         if stream == "stale":
             stream += " (stopped)" if self.config.setpoint.stale_action == "stop" else " (hold)"
@@ -482,9 +693,14 @@ class MavlinkBridge:
             battery_voltage_v=self.telemetry.battery_voltage_v,
             battery_remaining_pct=self.telemetry.battery_remaining_pct,
             counters=self.counters, link_counters=self.link.counters,
-            throttle_clipped_high=self.throttle.clipped_high,
-            throttle_clipped_low=self.throttle.clipped_low, unpaired=self.pairer.unpaired,
+            throttle_clipped_high=self.throttle.clipped_high if self.throttle else 0,
+            throttle_clipped_low=self.throttle.clipped_low if self.throttle else 0,
+            unpaired=self.pairer.unpaired,
             late=self.pairer.late, message_rates_hz=self.rates.rates_hz(now),
             refused_intervals=dict(self.commands.refused),
             problems=[*self._problems.values(), *self.commands.problems.values()],
-            last_statustext=self.telemetry.last_statustext or "")
+            last_statustext=self.telemetry.last_statustext or "",
+            engagement=machine.state if machine else "waiting_link",
+            engagement_reason=machine.reason if machine else "no vehicle heartbeat yet",
+            engaged=machine is not None and machine.engaged, landed_state=self.landed_state,
+            hover_throttle=(self._thrust_model.hover_throttle if self._thrust_model else None))

@@ -39,10 +39,18 @@ class SetpointParams:
 
 @dataclass(frozen=True)
 class ThrustParams:
-    """The throttle curve (:class:`~adaptive_smc.mavlink.thrust_model.ThrustModel`)."""
+    """The throttle curve (:class:`~adaptive_smc.mavlink.thrust_model.ThrustModel`).
 
-    hover_throttle: float = 0.436
-    max_thrust_n: float = 18.0
+    ``hover_throttle`` 0 = read from the vehicle at connect (PX4 ``MPC_THR_HOVER``, ArduPilot
+    ``MOT_THST_HOVER``); ``max_thrust_n`` 0 = the curve through the hover point,
+    ``hover_thrust_n / f(hover_throttle)`` — with ``hover_thrust_n`` the controller's model
+    weight m·g, the controller's model mass then cancels and the vehicle hovers at its own hover
+    throttle (docs/mavlink.md, "Thrust model").
+    """
+
+    hover_throttle: float = 0.0
+    max_thrust_n: float = 0.0
+    hover_thrust_n: float = 7.848
     curve: str = "linear"
     coefficients: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 0.0)
     battery_compensation: bool = False
@@ -67,6 +75,7 @@ class TelemetryParams:
     local_position_rate_hz: float = 30.0
     sys_status_rate_hz: float = 2.0
     odometry_rate_hz: float = 0.0
+    extended_sys_state_rate_hz: float = 5.0
 
 
 @dataclass(frozen=True)
@@ -108,17 +117,26 @@ class BridgeConfig:
     auto_engage: bool = False
     auto_timeout_s: float = 60.0
     auto_retry_s: float = 1.0
+    auto_confirm_heartbeats: int = 3
+    controller_state_topic: str = "controller/state"
     signing: SigningParams = field(default_factory=SigningParams)
 
 
-    def thrust_model(self) -> ThrustModel:
-        """The throttle curve; ``ValueError`` when the ``thrust.*`` values are unusable."""
+    def thrust_model(self, vehicle_hover_throttle: float | None = None) -> ThrustModel | None:
+        """The throttle curve: through the configured hover throttle, else the vehicle's
+        (None while neither is known); ``ValueError`` when the ``thrust.*`` values are
+        unusable."""
         t = self.thrust
-        return ThrustModel(
-            hover_throttle=t.hover_throttle, max_thrust_n=t.max_thrust_n, curve=t.curve,
-            coefficients=t.coefficients if t.curve == "polynomial" else (),
-            battery_compensation=t.battery_compensation,
-            nominal_voltage_v=t.nominal_voltage_v if t.battery_compensation else None)
+        hover = t.hover_throttle or vehicle_hover_throttle
+        if not hover:
+            return None
+        options = {"curve": t.curve,
+                   "coefficients": t.coefficients if t.curve == "polynomial" else (),
+                   "battery_compensation": t.battery_compensation,
+                   "nominal_voltage_v": t.nominal_voltage_v if t.battery_compensation else None}
+        if t.max_thrust_n > 0.0:
+            return ThrustModel(hover_throttle=hover, max_thrust_n=t.max_thrust_n, **options)
+        return ThrustModel.from_hover(hover, t.hover_thrust_n, **options)
 
     def signing_config(self) -> SigningConfig | None:
         """The signing set-up (None = off); ``LinkError`` naming ``signing.*``. The key never
@@ -136,5 +154,6 @@ class BridgeConfig:
         """MAVLink message name → rate to request (only those > 0)."""
         t = self.telemetry
         rates = {"ATTITUDE": t.attitude_rate_hz, "LOCAL_POSITION_NED": t.local_position_rate_hz,
-                 "SYS_STATUS": t.sys_status_rate_hz, "ODOMETRY": t.odometry_rate_hz}
+                 "SYS_STATUS": t.sys_status_rate_hz, "ODOMETRY": t.odometry_rate_hz,
+                 "EXTENDED_SYS_STATE": t.extended_sys_state_rate_hz}
         return {name: rate for name, rate in rates.items() if rate > 0.0}

@@ -36,6 +36,8 @@ ATTITUDE_IGNORE = 128
 RATES_IGNORE = BODY_ROLL_RATE_IGNORE | BODY_PITCH_RATE_IGNORE | BODY_YAW_RATE_IGNORE
 
 ATTITUDE_MODES = ("attitude", "body_rate")
+SETPOINT_MODES = (*ATTITUDE_MODES, "position")
+"""``setpoint.mode``: attitude targets (two kinds) or position targets (:mod:`.position_target`)."""
 IDENTITY_WXYZ = (1.0, 0.0, 0.0, 0.0)
 
 

@@ -32,7 +32,8 @@ from .config import BridgeConfig
 
 GUID_OPTIONS_THRUST_BIT = 8
 """ArduPilot GUID_OPTIONS bit 3: "SetAttitudeTarget interprets Thrust As Thrust"."""
-TELEMETRY_IDS = {"ATTITUDE": 30, "LOCAL_POSITION_NED": 32, "SYS_STATUS": 1, "ODOMETRY": 331}
+TELEMETRY_IDS = {"ATTITUDE": 30, "LOCAL_POSITION_NED": 32, "SYS_STATUS": 1, "ODOMETRY": 331,
+                 "EXTENDED_SYS_STATE": 245}
 """MAVLink message ids of the telemetry whose rates are requested."""
 
 
@@ -155,7 +156,34 @@ class VehicleCommands:
         why = self.check_offboard_ready()
         if why is not None:
             return False, f"offboard refused: {why}"
+        return self.set_offboard_mode()
+
+    def set_offboard_mode(self) -> tuple[bool, str]:
+        """MAV_CMD_DO_SET_MODE to :meth:`offboard_mode` (no checks: see
+        :meth:`check_offboard_ready`)."""
         profile = self._profile()
-        params = profile.set_mode_params[profile.offboard_mode]
-        return self._answer(self._command(MAV_CMD_DO_SET_MODE, params),
-                            f"set mode {profile.offboard_mode}")
+        if profile is None:
+            return False, "set mode: no autopilot heartbeat yet"
+        mode = self.offboard_mode()
+        return self._answer(self._command(MAV_CMD_DO_SET_MODE, profile.set_mode_params[mode]),
+                            f"set mode {mode}")
+
+    def offboard_mode(self) -> str | None:
+        """The mode this bridge flies in: PX4 OFFBOARD; ArduPilot GUIDED_NOGPS for attitude
+        targets, GUIDED for position targets (they need its position controller)."""
+        profile = self._profile()
+        if profile is None:
+            return None
+        if profile is ARDUPILOT and self.config.setpoint.mode == "position":
+            return "GUIDED"
+        return profile.offboard_mode
+
+    def read_hover_throttle(self) -> tuple[str, float | None]:
+        """The vehicle's hover throttle parameter (PX4 ``MPC_THR_HOVER``, ArduPilot
+        ``MOT_THST_HOVER``): its name and value (None: no answer)."""
+        name = "MOT_THST_HOVER" if self._profile() is ARDUPILOT else "MPC_THR_HOVER"
+        target = self._vehicle()
+        if target is None:
+            return name, None
+        return name, self._tx.read_param(target, name, self.config.ack_timeout_s,
+                                         self.config.command_attempts)

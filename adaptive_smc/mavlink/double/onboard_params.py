@@ -3,18 +3,38 @@
 PARAM_REQUEST_READ / PARAM_REQUEST_LIST / PARAM_SET are answered with PARAM_VALUE
 (https://mavlink.io/en/services/parameter.html). Only the parameters whose behaviour the double
 imitates exist; their values take effect at once (the flight logic reads them from here).
-Integers are sent C-cast into the float ``param_value`` (``MAV_PARAM_TYPE_INT32``, 8 → 8.0), as
-ArduPilot does (PX4 would send them byte-wise; the one PX4 parameter here is a float).
+Integers are sent C-cast into the float ``param_value`` (8 → 8.0), as ArduPilot does (PX4 would
+send them byte-wise; the PX4 parameters here are floats).
 
-ArduPilot (``ArduCopter/Parameters.cpp``, ``libraries/AC_WPNav/AC_WPNav.cpp``):
+ArduPilot (``ArduCopter/Parameters.cpp``, ``libraries/AC_WPNav/AC_WPNav.cpp``,
+``libraries/AP_Motors/AP_MotorsMulticopter.cpp``):
 
-* ``GUID_OPTIONS`` (int) — bit 3 (8): SET_ATTITUDE_TARGET thrust is thrust, not a climb rate;
+* ``GUID_OPTIONS`` (INT32) — bit 3 (8): SET_ATTITUDE_TARGET thrust is thrust, not a climb rate;
 * ``GUID_TIMEOUT`` [s] — no attitude target for this long → level, hold altitude (range 0.1–5);
 * ``WPNAV_SPEED_UP`` / ``WPNAV_SPEED_DN`` [cm/s] — climb / descent rate that thrust 1 / 0 means
-  in climb-rate mode (defaults 250 / 150).
+  in climb-rate mode (defaults 250 / 150);
+* ``DISARM_DELAY`` (INT16) [s] — armed on the ground (landed) this long → disarm; 0 = never
+  (range 0–127);
+* ``MOT_THST_HOVER``, ``MOT_THST_EXPO``, ``MOT_SPIN_MIN``, ``MOT_SPIN_MAX`` — read-only here.
 
-PX4 (``src/modules/commander/commander_params.c``): ``COM_OF_LOSS_T`` [s] — offboard
-proof-of-life timeout (range 0–60).
+PX4 (``src/modules/commander/commander_params.c``, ``mc_pos_control_params.c``,
+``control_allocator`` module params): ``COM_OF_LOSS_T`` [s] — offboard proof-of-life timeout
+(range 0–60); ``COM_DISARM_PRFLT`` / ``COM_DISARM_LAND`` [s] — auto-disarm when no take-off
+followed the arming / after a landing; ≤ 0 = never (range −1–20); ``MPC_THR_HOVER``,
+``THR_MDL_FAC`` — read-only here.
+
+**Read-only** entries describe the simulated propulsion (:func:`.params.thrust_model`), the
+double's truth: ``T(u) = T_max ((1 − k) u + k u²)`` with ``u`` the SET_ATTITUDE_TARGET thrust.
+``MOT_THST_HOVER`` / ``MPC_THR_HOVER`` are its hover throttle (what ArduPilot learns with
+``MOT_HOVER_LEARN``, what a PX4 airframe is tuned to), ``MOT_THST_EXPO`` / ``THR_MDL_FAC`` its
+``k`` and ``MOT_SPIN_MIN`` / ``MOT_SPIN_MAX`` 0 / 1 (``u`` maps onto the curve directly, without
+spin limits). A PARAM_SET of one is answered with the unchanged value — changing it would not
+change the physics — as ArduPilot answers a refused write (``libraries/GCS_MAVLink/
+GCS_Param.cpp``, ``handle_param_set``: WARNING "Param write denied (NAME)", then PARAM_VALUE
+with the old value; the text is the caller's, :mod:`.vehicle_double`).
+
+Initial values come from the double's configuration and may lie outside the autopilots' ranges
+(tests shorten delays); PARAM_SET clamps to the ranges, as the autopilots do.
 """
 
 from __future__ import annotations
@@ -24,24 +44,60 @@ from dataclasses import dataclass
 
 from .params import VehicleDoubleParams
 
+MAV_PARAM_TYPE_INT16 = 4
 MAV_PARAM_TYPE_INT32 = 6
 MAV_PARAM_TYPE_REAL32 = 9
 
 
 @dataclass
 class OnboardParameter:
-    """One parameter: name (≤ 16 characters), value, integer or float, allowed range."""
+    """One parameter: name (≤ 16 characters), value, integer or float, allowed range.
+
+    ``int_type`` is the ``MAV_PARAM_TYPE`` of an integer; ``read_only`` refuses PARAM_SET.
+    """
 
     name: str
     value: float
     integer: bool
     low: float
     high: float
+    read_only: bool = False
+    int_type: int = MAV_PARAM_TYPE_INT32
 
     @property
     def mav_type(self) -> int:
         """Its ``MAV_PARAM_TYPE``."""
-        return MAV_PARAM_TYPE_INT32 if self.integer else MAV_PARAM_TYPE_REAL32
+        return self.int_type if self.integer else MAV_PARAM_TYPE_REAL32
+
+
+def _fixed(name: str, value: float) -> OnboardParameter:
+    """A read-only float that describes the simulated vehicle."""
+    return OnboardParameter(name, float(value), False, value, value, read_only=True)
+
+
+def _ardupilot(params: VehicleDoubleParams, hover_throttle: float) -> list[OnboardParameter]:
+    return [
+        OnboardParameter("GUID_OPTIONS", float(params.guided_options), True, 0, 2**31 - 1),
+        OnboardParameter("GUID_TIMEOUT", params.guided_timeout_s, False, 0.1, 5.0),
+        OnboardParameter("WPNAV_SPEED_UP", 250.0, False, 10.0, 1000.0),
+        OnboardParameter("WPNAV_SPEED_DN", 150.0, False, 10.0, 500.0),
+        OnboardParameter("DISARM_DELAY", params.auto_disarm_s, True, 0, 127,
+                         int_type=MAV_PARAM_TYPE_INT16),
+        _fixed("MOT_THST_HOVER", hover_throttle),
+        _fixed("MOT_THST_EXPO", params.thrust_model_factor),
+        _fixed("MOT_SPIN_MIN", 0.0),
+        _fixed("MOT_SPIN_MAX", 1.0),
+    ]
+
+
+def _px4(params: VehicleDoubleParams, hover_throttle: float) -> list[OnboardParameter]:
+    return [
+        OnboardParameter("COM_OF_LOSS_T", params.offboard_loss_timeout_s, False, 0.0, 60.0),
+        OnboardParameter("COM_DISARM_PRFLT", params.auto_disarm_s, False, -1.0, 20.0),
+        OnboardParameter("COM_DISARM_LAND", params.land_disarm_s, False, -1.0, 20.0),
+        _fixed("MPC_THR_HOVER", hover_throttle),
+        _fixed("THR_MDL_FAC", params.thrust_model_factor),
+    ]
 
 
 class OnboardParameters:
@@ -52,17 +108,12 @@ class OnboardParameters:
         self._by_name = {p.name: p for p in entries}
 
     @classmethod
-    def for_autopilot(cls, params: VehicleDoubleParams) -> OnboardParameters:
-        """The table of ``params.autopilot``, initial values from ``params``."""
-        if params.autopilot == "ardupilot":
-            return cls([
-                OnboardParameter("GUID_OPTIONS", float(params.guided_options), True, 0, 2**31 - 1),
-                OnboardParameter("GUID_TIMEOUT", params.guided_timeout_s, False, 0.1, 5.0),
-                OnboardParameter("WPNAV_SPEED_UP", 250.0, False, 10.0, 1000.0),
-                OnboardParameter("WPNAV_SPEED_DN", 150.0, False, 10.0, 500.0),
-            ])
-        return cls([OnboardParameter("COM_OF_LOSS_T", params.offboard_loss_timeout_s, False,
-                                     0.0, 60.0)])
+    def for_autopilot(cls, params: VehicleDoubleParams,
+                      hover_throttle: float) -> OnboardParameters:
+        """The table of ``params.autopilot``: initial values from ``params``, the hover throttle
+        of the simulated propulsion (:func:`.params.thrust_model`)."""
+        table = _ardupilot if params.autopilot == "ardupilot" else _px4
+        return cls(table(params, hover_throttle))
 
     def __len__(self) -> int:
         return len(self._entries)
@@ -85,11 +136,14 @@ class OnboardParameters:
         return self._by_name[name].value
 
     def set(self, name: str, value: float) -> OnboardParameter | None:
-        """Set ``name`` (rounded for integers, clamped to its range, as the autopilots do);
-        the parameter, or None when the name is unknown or the value not finite."""
+        """Set ``name`` (rounded for integers, clamped to its range, as the autopilots do; a
+        read-only one keeps its value); the parameter, or None when the name is unknown or the
+        value not finite."""
         param = self._by_name.get(name)
         if param is None or not math.isfinite(value):
             return None
+        if param.read_only:
+            return param
         value = float(round(value)) if param.integer else float(value)
         param.value = min(max(value, param.low), param.high)
         return param

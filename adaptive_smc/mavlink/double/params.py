@@ -34,12 +34,24 @@ class VehicleDoubleParams:
             bridge listens, like PX4 SITL's offboard link (``udpout:127.0.0.1:14540``).
         autopilot: ``px4`` or ``ardupilot`` (identity, mode numbers, rules imitated).
         system_id: our MAVLink system id (component id is always 1, MAV_COMP_ID_AUTOPILOT1).
+        wait_for_client: send nothing until the first MAVLink message from a peer arrives; the
+            boot clock (``time_boot_ms``, every delay "after boot") starts then (ArduCopter SITL
+            waits for its first client). False: boot when the double starts (PX4).
+        boot_ready_s: ArduPilot: boot → "ArduPilot Ready", the end of its initialisation [s].
+        mode_reset_s: ArduPilot: "ArduPilot Ready" → it puts itself back into its boot mode
+            (STABILIZE) once, discarding a mode requested before [s]; negative = never.
         ekf_ready_delay_s: time after boot until the estimator is ready and arming is allowed
             [s] (ArduCopter SITL: ≈ 25 s).
+        gps_position_delay_s: time after boot from which the estimator has a position from the
+            vehicle's own GPS, without mocap [s] (SITL: 10–40 s); 0 = no GPS (position only from
+            mocap).
         ground_wait_s: after arming, time on the ground (spool-up, take-off checks) before the
             vehicle flies [s] (ArduCopter SITL: ≈ 4 s; PX4 ``COM_SPOOLUP_TIME`` is 1 s).
         auto_disarm_s: armed on the ground this long without lifting off → disarm [s]
-            (ArduPilot ``DISARM_DELAY``, PX4 ``COM_DISARM_PRFLT``: 10 s).
+            (ArduPilot ``DISARM_DELAY``, PX4 ``COM_DISARM_PRFLT``: 10 s); ArduPilot also after a
+            touchdown.
+        land_disarm_s: PX4 ``COM_DISARM_LAND``: landed this long after a flight → disarm [s]
+            (2 s).
         guided_timeout_s: ArduPilot ``GUID_TIMEOUT`` [s]: no attitude target for this long →
             level and hold altitude.
         guided_options: ArduPilot ``GUID_OPTIONS`` at boot (bit 3, value 8: SET_ATTITUDE_TARGET
@@ -58,9 +70,14 @@ class VehicleDoubleParams:
     url: str = "udpout:127.0.0.1:14540"
     autopilot: str = "px4"
     system_id: int = 1
+    wait_for_client: bool = False
+    boot_ready_s: float = 3.0
+    mode_reset_s: float = 1.0
     ekf_ready_delay_s: float = 25.0
+    gps_position_delay_s: float = 0.0
     ground_wait_s: float = 4.0
     auto_disarm_s: float = 10.0
+    land_disarm_s: float = 2.0
     guided_timeout_s: float = 3.0
     guided_options: int = 0
     offboard_loss_timeout_s: float = 1.0

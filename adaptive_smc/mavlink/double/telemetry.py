@@ -12,7 +12,13 @@ LOCAL_POSITION_NED  10 Hz    position [m] and velocity [m/s] NED — only while 
 (32)                         estimator has a position source
 ODOMETRY (331)      off      pose NED←FRD, body-frame FRD velocity and rates — only
                              with a position source
+EXTENDED_SYS_STATE  1 Hz     ``landed_state`` (:mod:`.landing`), ``vtol_state`` 0
+(245)
 ==================  =======  ======================================================
+
+EXTENDED_SYS_STATE: both autopilots stream it (PX4
+``src/modules/mavlink/mavlink_main.cpp``, ArduCopter ``GCS_MAVLINK_Copter``); the SITL runs showed
+1–5 Hz, the double's default is 1 Hz (assumed).
 
 ``SET_MESSAGE_INTERVAL``: param1 = message id, param2 = interval [µs]; 0 = default rate, −1 =
 off (https://mavlink.io/en/messages/common.html#MAV_CMD_SET_MESSAGE_INTERVAL). Intervals
@@ -29,11 +35,14 @@ import numpy as np
 from ...core.plant.rigid_body import OMEGA, POS, QUAT, VEL
 from ...core.rotations import quat_to_euler_zyx, quat_to_matrix
 from ..frames import attitude_enu_flu_to_ned_frd, enu_to_ned, flu_to_frd
+from .landing import MAV_VTOL_STATE_UNDEFINED
 
 HEARTBEAT, SYS_STATUS, ATTITUDE, LOCAL_POSITION_NED, ODOMETRY = 0, 1, 30, 32, 331
+EXTENDED_SYS_STATE = 245
 DEFAULT_INTERVALS_S: dict[int, float | None] = {
-    HEARTBEAT: 1.0, SYS_STATUS: 1.0, ATTITUDE: 0.1, LOCAL_POSITION_NED: 0.1, ODOMETRY: None}
-ADJUSTABLE = frozenset({SYS_STATUS, ATTITUDE, LOCAL_POSITION_NED, ODOMETRY})
+    HEARTBEAT: 1.0, SYS_STATUS: 1.0, ATTITUDE: 0.1, LOCAL_POSITION_NED: 0.1, ODOMETRY: None,
+    EXTENDED_SYS_STATE: 1.0}
+ADJUSTABLE = frozenset({SYS_STATUS, ATTITUDE, LOCAL_POSITION_NED, ODOMETRY, EXTENDED_SYS_STATE})
 MAX_RATE_HZ = 200.0
 MAV_FRAME_LOCAL_NED = 1
 MAV_FRAME_BODY_FRD = 12
@@ -125,6 +134,11 @@ def local_position_message(mav, time_boot_ms: int, state: np.ndarray):
     x, y, z = enu_to_ned(state[POS])
     vx, vy, vz = enu_to_ned(state[VEL])
     return mav.local_position_ned_encode(time_boot_ms, x, y, z, vx, vy, vz)
+
+
+def extended_sys_state_message(mav, landed_state: int):
+    """EXTENDED_SYS_STATE with ``landed_state`` (``MAV_LANDED_STATE``), ``vtol_state`` 0."""
+    return mav.extended_sys_state_encode(MAV_VTOL_STATE_UNDEFINED, landed_state)
 
 
 def odometry_message(mav, time_usec: int, state: np.ndarray):

@@ -2,12 +2,16 @@
 
 :class:`SimulatedAutopilot` owns a :class:`~.link.MavlinkLink` (source component 1,
 MAV_COMP_ID_AUTOPILOT1) and a receiving thread that handles messages under a lock, runs the
-autopilot's timers and streams telemetry (:mod:`.double_telemetry`). The physics loop calls
+autopilot's timers and streams telemetry (:mod:`.telemetry`). The physics loop calls
 :meth:`SimulatedAutopilot.rotor_command` every step with the plant's true state and gets four
-rotor thrusts from the onboard controller (:mod:`.double_flight`) flying the current target.
+rotor thrusts from the onboard controller (:mod:`.flight`) flying the current target.
 
 Imitated behaviour (sources and what is not imitated: ``docs/vehicle-double.md``):
 
+* boot: with ``wait_for_client`` nothing is sent until a first MAVLink message arrives, and the
+  boot clock starts then (ArduCopter SITL); a burst of boot STATUSTEXTs of mixed severity
+  (:mod:`.boot`); ArduPilot puts itself back into its boot mode once, ``mode_reset_s`` after
+  "ArduPilot Ready" (``boot_ready_s``);
 * HEARTBEAT at 1 Hz with the autopilot's identity and mode numbers (:mod:`.autopilot`);
 * arming (``MAV_CMD_COMPONENT_ARM_DISARM``) refused until the estimator is ready
   (``ekf_ready_delay_s`` after boot), with STATUSTEXT reasons; modes by ``MAV_CMD_DO_SET_MODE``
@@ -17,15 +21,18 @@ Imitated behaviour (sources and what is not imitated: ``docs/vehicle-double.md``
   THROTTLE_IGNORE setpoint is no proof of life; loss of proof of life for ``COM_OF_LOSS_T`` →
   failsafe to Hold (AUTO.LOITER; AUTO.LAND without a position source);
 * ArduPilot: setpoints only in GUIDED / GUIDED_NOGPS, climb-rate thrust unless
-  ``GUID_OPTIONS`` bit 3, invalid setpoints reset the guided target (:mod:`.double_setpoint`);
-  ``GUID_TIMEOUT`` → level and hold altitude; mocap used only after SET_GPS_GLOBAL_ORIGIN;
+  ``GUID_OPTIONS`` bit 3, invalid setpoints reset the guided target (:mod:`.setpoint`);
+  ``GUID_TIMEOUT`` → level and hold altitude; mocap used only after an EKF origin;
 * after arming the vehicle stays on the ground ``ground_wait_s``, then takes off on the first
-  target that asks for lift (ArduPilot climb-rate mode: a climb); armed on the ground for
-  ``auto_disarm_s`` → it disarms itself;
-* PARAM_REQUEST_READ / PARAM_REQUEST_LIST / PARAM_SET (:mod:`.double_onboard_params`);
+  target that asks for lift (:mod:`.landing`); a touchdown is detected like the autopilots'
+  land detectors do; armed and on the ground for ``DISARM_DELAY`` (ArduPilot) /
+  ``COM_DISARM_PRFLT`` before and ``COM_DISARM_LAND`` after a flight (PX4) → it disarms itself;
+  EXTENDED_SYS_STATE carries the landed state;
+* PARAM_REQUEST_READ / PARAM_REQUEST_LIST / PARAM_SET (:mod:`.onboard_params`);
 * SET_MESSAGE_INTERVAL; LOCAL_POSITION_NED and ODOMETRY only while the estimator has a
-  position source (ODOMETRY, VISION_POSITION_ESTIMATE or ATT_POS_MOCAP within the last
-  :data:`POSITION_SOURCE_TIMEOUT_S`).
+  position source: mocap (ODOMETRY, VISION_POSITION_ESTIMATE or ATT_POS_MOCAP within the last
+  :data:`POSITION_SOURCE_TIMEOUT_S`) or, with ``gps_position_delay_s``, GPS from that time after
+  boot on.
 
 Frames: NED/FRD on the wire, ENU/FLU inside (:mod:`.frames`).
 """
