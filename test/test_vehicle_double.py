@@ -38,8 +38,10 @@ pytestmark = pytest.mark.mavlink
 L = mavutil.mavlink
 
 FAST = dict(ekf_ready_delay_s=0.0, ground_wait_s=0.3, auto_disarm_s=30.0, guided_timeout_s=0.5,
-            offboard_loss_timeout_s=0.5, offboard_stream_s=0.5)
-"""The delays shortened so that a test takes seconds."""
+            offboard_loss_timeout_s=0.5, offboard_stream_s=0.5, boot_ready_s=0.0,
+            mode_reset_s=-1.0)
+"""The delays shortened so that a test takes seconds (ArduPilot's boot-time mode reset off:
+its own test turns it on)."""
 PX4_OFFBOARD = (1, 6, 0)        # DO_SET_MODE params: custom-mode flag, main mode 6, sub 0
 PX4_OFFBOARD_CUSTOM = 6 << 16   # its HEARTBEAT custom_mode
 AP_GUIDED_NOGPS, AP_GUIDED = 20, 4
@@ -442,7 +444,7 @@ def test_px4_reading_normalises_and_counts_proof_of_life() -> None:
 
 def test_telemetry_schedule() -> None:
     s = TelemetrySchedule()
-    assert set(s.due(0.0)) == {0, 1, 30, 32}
+    assert set(s.due(0.0)) == {0, 1, 30, 32, 245}
     assert s.due(0.05) == [] and set(s.due(0.1)) == {30, 32}
     assert not s.set_interval(0, 1e5) and not s.set_interval(24, 1e5)
     assert s.set_interval(30, 1.0)              # 1 µs: served at the cap of 200 Hz

@@ -9,7 +9,7 @@ Per physics step, on the *true* state (the double's estimator is perfect; frames
   The attitude loop runs at :data:`ATTITUDE_LOOP_HZ` (PX4's ``mc_att_control`` runs at the
   attitude estimate's rate, typically 250 Hz), the rate loop at every physics step;
 * collective thrust, *thrust semantics*: the normalised throttle through the simulated
-  propulsion's :class:`~.thrust_model.ThrustModel` (:func:`.double_params.thrust_model`);
+  propulsion's :class:`~.thrust_model.ThrustModel` (:func:`.params.thrust_model`);
 * collective thrust, *climb-rate semantics* (ArduPilot's climb-rate mode, hold and land): the
   z cascade of ArduPilot's ``AC_PosControl`` — an altitude target integrated from the climb
   rate (``set_pos_target_U_from_climb_rate``), altitude P ``PSC_POSZ_P`` = 1 1/s, vertical

@@ -1,7 +1,7 @@
 """SET_ATTITUDE_TARGET as PX4 and ArduCopter read it: used, dropped or rejected, and what it asks.
 
 The wire message is NED/FRD; the :class:`FlightTarget` it becomes is ENU/FLU (:mod:`.frames`),
-what the onboard controller (:mod:`.double_flight`) flies. The two autopilots differ:
+what the onboard controller (:mod:`.flight`) flies. The two autopilots differ:
 
 ArduCopter (``ArduCopter/GCS_MAVLink_Copter.cpp``, ``handle_message_set_attitude_target``, in this
 order):
@@ -74,10 +74,12 @@ class FlightTarget:
         return cls(euler_zyx_to_quat(np.array([0.0, 0.0, yaw_rad])),
                    climb_rate_mps=climb_rate_mps)
 
-    @property
-    def asks_lift(self) -> bool:
-        """Whether a vehicle on the ground would take off on it (thrust given, or a climb)."""
-        return self.throttle is not None or self.climb_rate_mps > 0.0
+    def asks_lift(self, takeoff_throttle: float = 0.0) -> bool:
+        """Whether a vehicle on the ground takes off on it: a throttle above
+        ``takeoff_throttle`` (:mod:`.landing`), or a climb."""
+        if self.throttle is not None:
+            return self.throttle > takeoff_throttle
+        return self.climb_rate_mps > 0.0
 
 
 @dataclass(frozen=True)

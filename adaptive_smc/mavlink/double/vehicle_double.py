@@ -39,6 +39,8 @@ Frames: NED/FRD on the wire, ENU/FLU inside (:mod:`.frames`).
 
 from __future__ import annotations
 
+import contextlib
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -46,7 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...core.plant.rigid_body import QUAT
+from ...core.plant.rigid_body import POS, QUAT, VEL
 from ...core.rotations import quat_to_euler_zyx
 from ...core.vehicle import VehicleParams
 from ..autopilot import (
@@ -58,7 +60,24 @@ from ..autopilot import (
 )
 from ..link import MavlinkLink
 from . import telemetry as tm
+from .boot import (
+    ARDUPILOT_BOOT,
+    GPS_ORIGIN,
+    MAV_SEVERITY_CRITICAL,
+    MAV_SEVERITY_INFO,
+    MAV_SEVERITY_WARNING,
+    PX4_BOOT,
+    BootAnnouncer,
+    BootRules,
+)
 from .flight import OnboardController
+from .landing import (
+    ARDUPILOT_LAND_DETECTOR,
+    PX4_LAND_DETECTOR,
+    LandDetector,
+    LandDetectorRules,
+    landed_state,
+)
 from .onboard_params import OnboardParameters
 from .params import VehicleDoubleParams, thrust_model
 from .setpoint import FlightTarget, read_ardupilot, read_px4
@@ -68,11 +87,11 @@ AUTOPILOT_COMPONENT = 1
 MAV_TYPE_QUADROTOR = 2
 MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL = 3, 4, 5
 MAV_MODE_FLAG_STABILIZE_ENABLED = 16
-MAV_SEVERITY_CRITICAL, MAV_SEVERITY_WARNING, MAV_SEVERITY_INFO = 2, 4, 6
 RESULT_ACCEPTED, RESULT_TEMPORARILY_REJECTED, RESULT_DENIED = 0, 1, 2
 RESULT_UNSUPPORTED, RESULT_FAILED = 3, 4
 CMD_DO_SET_MODE, CMD_ARM_DISARM, CMD_SET_MESSAGE_INTERVAL = 176, 400, 511
 MSG_ID_SET_MODE = 11
+MAV_SYS_STATUS_SENSOR_GPS = 0x20
 MOCAP_MESSAGES = frozenset({"ODOMETRY", "VISION_POSITION_ESTIMATE", "ATT_POS_MOCAP"})
 ROUTES = {  # message type: (handler, whether it names a target component)
     "COMMAND_LONG": ("_command", True), "COMMAND_INT": ("_command", True),
@@ -86,6 +105,10 @@ PX4_MIN_STREAM_RATE_HZ = 2.0
 """A gap longer than 1/this breaks a PX4 setpoint stream (PX4 docs: "> 2 Hz")."""
 RECEIVE_TIMEOUT_S = 0.05
 """Longest wait of the receiving thread between timer and telemetry checks [s]."""
+ANNOUNCE_PERIOD_S = 0.5
+"""While waiting for its first client, a ``udpout:`` double sends an empty UDP datagram this
+often [s]: no MAVLink, but a listening (``udpin:``) peer learns where to send (module
+docstring of :mod:`.link`); without it neither side could speak first."""
 WPNAV_CM_TO_M = 0.01
 
 
@@ -103,8 +126,19 @@ class Rules:
         arm_refused, mode_refused, interval_refused: MAV_RESULT of those refusals.
         set_mode_ack_command: ``command`` of the COMMAND_ACK answering a SET_MODE message.
         not_ready_texts: STATUSTEXTs of an arming refused before the estimator is ready.
-        mocap_needs_origin: mocap is used only after SET_GPS_GLOBAL_ORIGIN (ArduPilot's EKF
-            without GPS).
+        mocap_needs_origin: mocap is used only after an EKF origin (ArduPilot's EKF without
+            GPS).
+        boot: the boot texts (:mod:`.boot`).
+        resets_mode_at_boot: back into ``boot_mode`` once, ``mode_reset_s`` after the boot's
+            "ready" (ArduCopter re-reading its mode switch).
+        land_detector: take-off and touchdown detection (:mod:`.landing`).
+        disarm_delay_params: onboard parameters of the auto-disarm delay before the first
+            take-off and after a landing.
+        disarm_texts: the STATUSTEXTs (INFO) of those auto-disarms.
+        flight_texts: INFO texts at take-off and touchdown (PX4's "Takeoff detected" /
+            "Landing detected"), or None.
+        param_denied_text: WARNING text (``{}`` = the name) for a PARAM_SET of a read-only
+            parameter, or "".
     """
 
     boot_mode: str
@@ -118,6 +152,13 @@ class Rules:
     set_mode_ack_command: int
     not_ready_texts: tuple[str, ...]
     mocap_needs_origin: bool
+    boot: BootRules
+    resets_mode_at_boot: bool
+    land_detector: LandDetectorRules
+    disarm_delay_params: tuple[str, str]
+    disarm_texts: tuple[str, str]
+    flight_texts: tuple[str, str] | None
+    param_denied_text: str
 
 
 RULES = {
@@ -128,8 +169,11 @@ RULES = {
         landing_modes=frozenset({"LAND"}), land_speed_mps=0.5,
         arm_refused=RESULT_FAILED, mode_refused=RESULT_FAILED, interval_refused=RESULT_DENIED,
         set_mode_ack_command=MSG_ID_SET_MODE,
-        not_ready_texts=("PreArm: EKF attitude is bad", "PreArm: Need Alt Estimate"),
-        mocap_needs_origin=True),
+        not_ready_texts=ARDUPILOT_BOOT.not_ready_texts, mocap_needs_origin=True,
+        boot=ARDUPILOT_BOOT, resets_mode_at_boot=True, land_detector=ARDUPILOT_LAND_DETECTOR,
+        disarm_delay_params=("DISARM_DELAY", "DISARM_DELAY"),
+        disarm_texts=("Disarming motors", "Disarming motors"), flight_texts=None,
+        param_denied_text="Param write denied ({})"),
     "px4": Rules(
         boot_mode="POSCTL", offboard_modes=PX4.attitude_modes,
         needs_position=frozenset({"POSCTL", "AUTO.LOITER", "AUTO.MISSION", "AUTO.RTL",
@@ -137,9 +181,13 @@ RULES = {
         landing_modes=frozenset({"AUTO.LAND"}), land_speed_mps=0.7,
         arm_refused=RESULT_TEMPORARILY_REJECTED, mode_refused=RESULT_TEMPORARILY_REJECTED,
         interval_refused=RESULT_FAILED, set_mode_ack_command=CMD_DO_SET_MODE,
-        not_ready_texts=("Preflight Fail: height estimate not valid",
+        not_ready_texts=(*PX4_BOOT.not_ready_texts,
                          "Arming denied: resolve system health failures first"),
-        mocap_needs_origin=False),
+        mocap_needs_origin=False, boot=PX4_BOOT, resets_mode_at_boot=False,
+        land_detector=PX4_LAND_DETECTOR,
+        disarm_delay_params=("COM_DISARM_PRFLT", "COM_DISARM_LAND"),
+        disarm_texts=("Disarmed by auto preflight disarming", "Disarmed by landing"),
+        flight_texts=("Takeoff detected", "Landing detected"), param_denied_text=""),
 }
 
 
@@ -179,27 +227,37 @@ class SimulatedAutopilot:
         self.params = params
         self.rules = RULES[profile.name]
         self._mode_names = {number: name for name, number in profile.modes.items()}
-        self.onboard = OnboardParameters.for_autopilot(params)
+        self._propulsion = thrust_model(params, vehicle)
+        self.onboard = OnboardParameters.for_autopilot(params, self._propulsion.hover_throttle)
         self.counters = SetpointCounters()
         self.mocap_ignored = 0
         """Mocap messages ignored because ArduPilot's EKF has no origin yet."""
         self._link = link
         self._vehicle = vehicle
         self._clock = clock
-        self._control = OnboardController(vehicle, thrust_model(params, vehicle))
+        self._control = OnboardController(vehicle, self._propulsion)
         self._schedule = tm.TelemetrySchedule()
         self._battery = tm.Battery()
+        self._boot_texts = BootAnnouncer(self.rules.boot)
+        self._land_detector = LandDetector(self.rules.land_detector,
+                                           self._propulsion.hover_throttle)
         self._lock = threading.Lock()
         self._outbox: list = []
-        self._boot_s = clock()
+        self._boot_s: float | None = None if params.wait_for_client else clock()
+        """Boot time on ``clock`` [s]; None until the first client message (wait_for_client)."""
+        self._announced_s = -math.inf
+        self._mode_reset_done = False
         self._state: np.ndarray | None = None
         self.mode = self.rules.boot_mode
         self.armed = False
         self.lifted = False
-        """Took off since arming (the vehicle left the ground)."""
+        """In the air since arming: took off and has not touched down since."""
         self.failsafe = ""
         """Active failsafe ("" none, ``setpoint timeout``, ``offboard loss``)."""
         self._armed_at_s = 0.0
+        self._on_ground_since_s = 0.0
+        self._flew_since_arming = False
+        self._takeoff_z_m = 0.0
         self._target: FlightTarget | None = None
         self._target_at_s = 0.0
         self._latest: FlightTarget | None = None  # PX4: the stream's last valid target
@@ -229,22 +287,45 @@ class SimulatedAutopilot:
 
     def _run(self) -> None:
         while self._running:
-            timeout = min(max(self._schedule.next_due_s(self._clock()) - self._clock(), 0.0),
-                          RECEIVE_TIMEOUT_S)
+            now = self._clock()
+            due = self._schedule.next_due_s(now) if self.booted else now + RECEIVE_TIMEOUT_S
             try:
-                messages = self._link.receive(timeout)
+                messages = self._link.receive(min(max(due - now, 0.0), RECEIVE_TIMEOUT_S))
             except ConnectionError:  # a stream link whose peer went: wait for the next one
                 time.sleep(RECEIVE_TIMEOUT_S)
                 messages = []
             with self._lock:
-                now = self._clock()
-                for msg in messages:
-                    self._handle(msg, now)
-                self._update(now)
-                self._stream(now)
-                outgoing, self._outbox = self._outbox, []
+                outgoing = self._step(messages, self._clock())
             for msg in outgoing:
                 self._link.send(msg)
+            self._announce(self._clock())
+
+    def _step(self, messages: list, now: float) -> list:
+        """Handle ``messages``, run the timers and the streams; the messages to send."""
+        if self._boot_s is None:
+            if not messages:
+                return []
+            self._boot_s = now  # the first client message: boot starts
+        for msg in messages:
+            self._handle(msg, now)
+        self._update(now)
+        self._stream(now)
+        outgoing, self._outbox = self._outbox, []
+        return outgoing
+
+    def _announce(self, now: float) -> None:
+        """Before boot, on ``udpout:``: an empty datagram (:data:`ANNOUNCE_PERIOD_S`)."""
+        if (self.booted or not self._link.url.startswith("udpout:")
+                or now - self._announced_s < ANNOUNCE_PERIOD_S):
+            return
+        self._announced_s = now
+        with contextlib.suppress(ConnectionError, OSError):
+            self._link.mav.file.write(b"")
+
+    @property
+    def booted(self) -> bool:
+        """The autopilot has booted (at once, or on its first client message)."""
+        return self._boot_s is not None
 
     # ------------------------------------------------------------------ physics interface
 
@@ -273,13 +354,14 @@ class SimulatedAutopilot:
     def status(self) -> dict[str, str]:
         """The double's state for diagnostics (key → value)."""
         with self._lock:
-            c, link = self.counters, self._link.counters
+            c, link, now = self.counters, self._link.counters, self._clock()
             return {
-                "autopilot": self.profile.name, "mode": self.mode, "armed": str(self.armed),
-                "engaged": str(self._engaged()),
+                "autopilot": self.profile.name, "booted": str(self.booted), "mode": self.mode,
+                "armed": str(self.armed), "engaged": str(self._engaged()),
+                "landed_state": "in_air" if self._in_air() else "on_ground",
                 "failsafe": self.failsafe or "none",
-                "estimator_ready": str(self._ekf_ready(self._clock())),
-                "position_source": str(self._has_position(self._clock())),
+                "estimator_ready": str(self._ekf_ready(now)),
+                "position_source": str(self._has_position(now)),
                 "setpoints_received": str(c.received), "setpoints_used": str(c.used),
                 "setpoints_dropped": str(c.dropped), "setpoints_rejected": str(c.rejected),
                 "mocap_ignored": str(self.mocap_ignored),
@@ -291,15 +373,28 @@ class SimulatedAutopilot:
     def _in_offboard(self) -> bool:
         return self.mode in self.rules.offboard_modes
 
+    def _in_air(self) -> bool:
+        return self.armed and self.lifted
+
     def _engaged(self) -> bool:
-        return self.armed and self.lifted and self._in_offboard()
+        return self._in_air() and self._in_offboard()
+
+    def _uptime(self, now: float) -> float:
+        """Time since boot [s] (−inf before boot)."""
+        return -math.inf if self._boot_s is None else now - self._boot_s
 
     def _ekf_ready(self, now: float) -> bool:
-        return now - self._boot_s >= self.params.ekf_ready_delay_s
+        return self._uptime(now) >= self.params.ekf_ready_delay_s
+
+    def _gps_position(self, now: float) -> bool:
+        """The estimator has a position from GPS (``gps_position_delay_s`` > 0)."""
+        delay = self.params.gps_position_delay_s
+        return delay > 0.0 and self._ekf_ready(now) and self._uptime(now) >= delay
 
     def _has_position(self, now: float) -> bool:
-        return (self._ekf_ready(now) and self._mocap_at_s is not None
-                and now - self._mocap_at_s <= POSITION_SOURCE_TIMEOUT_S)
+        mocap = (self._mocap_at_s is not None
+                 and now - self._mocap_at_s <= POSITION_SOURCE_TIMEOUT_S)
+        return self._ekf_ready(now) and (mocap or self._gps_position(now))
 
     def _yaw(self) -> float:
         return 0.0 if self._state is None else float(quat_to_euler_zyx(self._state[QUAT])[2])
@@ -316,7 +411,7 @@ class SimulatedAutopilot:
         return self._hold()
 
     def _time_boot_ms(self, now: float) -> int:
-        return int((now - self._boot_s) * 1000.0) & 0xFFFFFFFF
+        return int(self._uptime(now) * 1000.0) & 0xFFFFFFFF
 
     def _text(self, severity: int, text: str) -> None:
         self._outbox.append(self._link.mav.statustext_encode(severity, text.encode()[:50]))
@@ -334,21 +429,83 @@ class SimulatedAutopilot:
     # ------------------------------------------------------------------------- timers
 
     def _update(self, now: float) -> None:
-        """Take-off, auto-disarm and the setpoint failsafes."""
+        """Boot milestones, take-off, touchdown, auto-disarm and the setpoint failsafes."""
+        self._boot_milestones(now)
+        self._boot_mode_reset(now)
         if not self.armed:
             return
-        since_arming = now - self._armed_at_s
-        if not self.lifted:
-            target = self._flight_target()
-            if (since_arming >= self.params.ground_wait_s and self._in_offboard()
-                    and target.asks_lift):
-                self.lifted = True
-            elif since_arming >= self.params.auto_disarm_s:
-                self._disarm()
-                self._text(MAV_SEVERITY_INFO, "Disarmed: no take-off (auto disarm)")
-                return
-        if not self._in_offboard():
+        if self.lifted:
+            self._detect_touchdown(now)
+        elif self._may_take_off(now):
+            self._take_off()
+        elif self._auto_disarm_due(now):
+            self._auto_disarm()
             return
+        if self._in_offboard():
+            self._setpoint_failsafes(now)
+
+    def _boot_milestones(self, now: float) -> None:
+        """The boot texts now due (:mod:`.boot`); a GPS position brings its EKF origin."""
+        gps = self._gps_position(now)
+        if gps and self._origin is None:
+            self._origin = GPS_ORIGIN
+        reached = {"boot"}
+        for name, done in (("ready", self._uptime(now) >= self.params.boot_ready_s),
+                           ("estimator", self._ekf_ready(now)), ("gps", gps),
+                           ("origin", self._origin is not None)):
+            if done:
+                reached.add(name)
+        for severity, text in self._boot_texts.due(self._uptime(now), reached,
+                                                   self._ekf_ready(now)):
+            self._text(severity, text)
+
+    def _boot_mode_reset(self, now: float) -> None:
+        """ArduPilot: back into the boot mode once, ``mode_reset_s`` after "ready"."""
+        delay = self.params.mode_reset_s
+        if (self._mode_reset_done or not self.rules.resets_mode_at_boot or delay < 0.0
+                or self._uptime(now) < self.params.boot_ready_s + delay):
+            return
+        self._mode_reset_done = True
+        if self.mode != self.rules.boot_mode:
+            self._enter_mode(self.rules.boot_mode, now)
+
+    def _may_take_off(self, now: float) -> bool:
+        """After the ground wait, in the offboard mode, a target that asks for lift."""
+        return (now - self._armed_at_s >= self.params.ground_wait_s and self._in_offboard()
+                and self._flight_target().asks_lift(self._land_detector.takeoff_throttle))
+
+    def _take_off(self) -> None:
+        self.lifted = True
+        self._flew_since_arming = True
+        self._takeoff_z_m = 0.0 if self._state is None else float(self._state[POS][2])
+        self._land_detector.reset()
+        if self.rules.flight_texts is not None:
+            self._text(MAV_SEVERITY_INFO, self.rules.flight_texts[0])
+
+    def _detect_touchdown(self, now: float) -> None:
+        """A lifted vehicle standing at its take-off height with low throttle (:mod:`.landing`)."""
+        if self._state is None:
+            return
+        throttle, _ = self._propulsion.throttle_from_thrust(self._control.thrust_n)
+        height = float(self._state[POS][2]) - self._takeoff_z_m
+        if self._land_detector.touched_down(now, height, float(self._state[VEL][2]), throttle):
+            self.lifted = False
+            self._on_ground_since_s = now
+            if self.rules.flight_texts is not None:
+                self._text(MAV_SEVERITY_INFO, self.rules.flight_texts[1])
+
+    def _auto_disarm_due(self, now: float) -> bool:
+        """On the ground (and so at zero throttle) for the autopilot's disarm delay; a delay
+        ≤ 0 never disarms."""
+        delay = self.onboard.get(self.rules.disarm_delay_params[self._flew_since_arming])
+        return delay > 0.0 and now - self._on_ground_since_s >= delay
+
+    def _auto_disarm(self) -> None:
+        self._text(MAV_SEVERITY_INFO, self.rules.disarm_texts[self._flew_since_arming])
+        self._disarm()
+
+    def _setpoint_failsafes(self, now: float) -> None:
+        """ArduPilot ``GUID_TIMEOUT``; PX4 offboard loss (``COM_OF_LOSS_T``)."""
         if self.profile.name == "ardupilot":
             timeout = self.onboard.get("GUID_TIMEOUT")
             if self.failsafe == "" and now - self._target_at_s > timeout:
@@ -375,6 +532,9 @@ class SimulatedAutopilot:
                 self._outbox.append(self._heartbeat(mav))
             elif message_id == tm.SYS_STATUS:
                 self._outbox.append(self._sys_status(mav, now))
+            elif message_id == tm.EXTENDED_SYS_STATE:
+                self._outbox.append(tm.extended_sys_state_message(mav, landed_state(
+                    not self._in_air(), self.mode in self.rules.landing_modes)))
             elif self._state is None:
                 continue
             elif message_id == tm.ATTITUDE:
@@ -386,7 +546,7 @@ class SimulatedAutopilot:
                 self._outbox.append(tm.local_position_message(mav, self._time_boot_ms(now),
                                                               self._state))
             elif message_id == tm.ODOMETRY:
-                self._outbox.append(tm.odometry_message(mav, int((now - self._boot_s) * 1e6),
+                self._outbox.append(tm.odometry_message(mav, int(self._uptime(now) * 1e6),
                                                         self._state))
 
     def _heartbeat(self, mav):
@@ -401,9 +561,11 @@ class SimulatedAutopilot:
     def _sys_status(self, mav, now: float):
         sensors = 0x1 | 0x2 | 0x4 | 0x8  # 3D gyro, accelerometer, magnetometer, barometer
         ahrs, vision = 0x200000, 0x800
-        present = sensors | ahrs | vision
+        gps = MAV_SYS_STATUS_SENSOR_GPS if self.params.gps_position_delay_s > 0.0 else 0
+        present = sensors | ahrs | vision | gps
         health = sensors | (ahrs if self._ekf_ready(now) else 0) | (
-            vision if self._has_position(now) else 0)
+            vision if self._has_position(now) else 0) | (
+            gps if self._gps_position(now) else 0)
         b = self._battery
         return mav.sys_status_encode(present, present, health, 0, round(b.voltage_v * 1000),
                                      round(b.current_a * 100), round(b.remaining * 100),
@@ -448,6 +610,7 @@ class SimulatedAutopilot:
                 self._text(MAV_SEVERITY_CRITICAL, text)
             return self.rules.arm_refused
         self.armed, self.lifted, self._armed_at_s = True, False, now
+        self._on_ground_since_s, self._flew_since_arming = now, False
         self.failsafe = ""
         return RESULT_ACCEPTED
 
@@ -486,12 +649,15 @@ class SimulatedAutopilot:
             self._text(MAV_SEVERITY_CRITICAL, "Switching to Offboard is currently not available")
             return self.rules.mode_refused
         if name != self.mode:
-            self.mode = name
-            self.failsafe = ""
-            # ArduPilot enters guided holding level (angle_control_start); PX4 flies the stream.
-            self._target = self._latest if name == "OFFBOARD" else self._hold()
-            self._target_at_s = now
+            self._enter_mode(name, now)
         return RESULT_ACCEPTED
+
+    def _enter_mode(self, name: str, now: float) -> None:
+        self.mode = name
+        self.failsafe = ""
+        # ArduPilot enters guided holding level (angle_control_start); PX4 flies the stream.
+        self._target = self._latest if name == "OFFBOARD" else self._hold()
+        self._target_at_s = now
 
     def _attitude_target(self, msg, now: float) -> None:
         self.counters.received += 1
@@ -545,6 +711,8 @@ class SimulatedAutopilot:
             return
         if kind == "PARAM_SET":
             param = self.onboard.set(msg.param_id, msg.param_value)
+            if param is not None and param.read_only and self.rules.param_denied_text:
+                self._text(MAV_SEVERITY_WARNING, self.rules.param_denied_text.format(param.name))
         else:
             param = self.onboard.find(msg.param_id, msg.param_index)
         if param is not None:
