@@ -186,6 +186,48 @@ def cmd_fly(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sitl(args: argparse.Namespace) -> int:
+    """Boot a real autopilot's SITL, fly the plan with the ASMC (or the autopilot's own
+    position controller), land, disarm, analyse; ``--runs`` times from a cold boot."""
+    from .live.sitl import check_binary, run_sitl
+    from .sim.experiment import OutputError, prepare_output
+
+    prog = "adaptive-smc sitl"
+    problem = check_binary(args.autopilot, args.binary)
+    if problem is not None:
+        return _fail(prog, problem)
+    if args.case is not None and not Path(args.case).is_file():
+        return _fail(prog, f"--case {args.case}: no such file")
+    out = Path(args.out)
+    try:
+        prepare_output(out, subdirs=("figures",))
+    except OutputError as exc:
+        return _fail(prog, str(exc))
+    print(f"{prog}: {args.autopilot} SITL ({args.binary}), controller {args.controller}, "
+          f"{args.runs} run(s) from a cold boot -> {out}", file=sys.stderr)
+
+    last = {"line": ""}
+
+    def progress(phase: str, engagement: str) -> None:
+        line = f"  {engagement} / {phase}"
+        if line != last["line"]:
+            last["line"] = line
+            print(line, file=sys.stderr, flush=True)
+
+    def report(line: str) -> None:
+        last["line"] = ""
+        print(line, flush=True)
+    summary = run_sitl(args.autopilot, Path(args.binary), out,
+                       case=Path(args.case) if args.case else None, runs=args.runs,
+                       controller=args.controller, progress=progress, report=report)
+    runs = summary["sitl"]["runs"]
+    good = sum(1 for r in runs if r["engaged"] and r["landed"] and r["disarmed"]
+               and not r["left_running"])
+    print(f"{good}/{len(runs)} runs engaged, landed and disarmed; results in "
+          f"{out}/summary.json, figures in {out}/figures, logs and bags in {out}/run_*/")
+    return 0 if good == len(runs) else 1
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     """Fly every controller × scenario × N flights and write the comparison table."""
     from .analysis.comparison import format_comparison
@@ -284,6 +326,33 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--formulation", choices=("paper", "cascaded"),
                      help="override the case's controller formulation")
     fly.set_defaults(func=cmd_fly)
+
+    sitl = sub.add_parser(
+        "sitl", help="fly a real ArduCopter / PX4 SITL build from a cold boot, land, analyse",
+        description="Boot the SITL binary in its own work directory, start recorder, "
+                    "controller and mavlink_bridge as ROS 2 processes (real DDS, this host "
+                    "only), engage safely, take off from where the vehicle stands, fly the "
+                    "plan relative to the take-off point (default: 1 m hold 60 s, then the "
+                    "paper's dip 0.25-1.25 m, 15 s period, 80 s), land, disarm, stop "
+                    "everything started and analyse the bags. Exit 0 when every run engaged, "
+                    "landed and disarmed, 1 otherwise, 2 for bad arguments. Building the "
+                    "binaries: docs/mavlink.md.")
+    sitl.add_argument("--autopilot", required=True, choices=("ardupilot", "px4"),
+                      help="which SITL the binary is")
+    sitl.add_argument("--binary", required=True, metavar="PATH",
+                      help="arducopter (ArduPilot build/sitl/bin/arducopter) or px4 (PX4 "
+                           "build/px4_sitl_default/bin/px4, with etc/ beside bin/)")
+    sitl.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    sitl.add_argument("--case", metavar="FILE",
+                      help="params YAML layered over config/mavlink/sitl_<autopilot>.yaml "
+                           "(e.g. another controller.reference or mission.duration_s)")
+    sitl.add_argument("--runs", type=_int_in(1, 100, "runs"), default=1, metavar="N",
+                      help="cold-boot runs (default 1)")
+    sitl.add_argument("--controller", choices=("asmc", "autopilot"), default="asmc",
+                      help="asmc (default): the cascaded ASMC through attitude targets; "
+                           "autopilot: the autopilot's own position controller on the same "
+                           "plan (the baseline)")
+    sitl.set_defaults(func=cmd_sitl)
 
     from .bag.recover import add_bag_recover_parser
     add_bag_recover_parser(sub)

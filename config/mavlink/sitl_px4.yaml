@@ -1,32 +1,47 @@
-# A whole flight against PX4 software-in-the-loop (make px4_sitl gz_x500), no mocap: the
-# controller flies on PX4's own estimate (vehicle/odom). PX4 SITL's offboard link sends to
-# udp 14540. Without an RC, allow offboard without it: param set COM_RCL_EXCEPT 4.
+# A whole flight against PX4 software-in-the-loop with the SIH simulator (airframe 10040, no
+# Gazebo), no mocap: the controller flies on PX4's own estimate (vehicle/odom). One command does
+# it all (docs/mavlink.md, "Real SITL"):
+#   adaptive-smc sitl --autopilot px4 --binary <build>/bin/px4 --out flights/px4
+# or by hand, with PX4 SITL running (its offboard link sends to udp 127.0.0.1:14540):
 #   ros2 run adaptive_smc mavlink_bridge --ros-args --params-file <this>
 #   ros2 run adaptive_smc controller --ros-args --params-file <this> -r odom:=vehicle/odom
-# With auto_engage the bridge streams for 1 s, switches to OFFBOARD and arms; the controller
-# waits for that (engage), then climbs from the ground to 1 m between 2 s and 6 s.
+# The bridge streams its idle setpoint, waits for the controller's fresh odometry, requests
+# OFFBOARD, confirms it over 3 HEARTBEATs, arms, confirms, hands over. The controller then
+# takes off from where the vehicle stands, holds 1 m for 60 s, flies the paper's dip
+# 0.25-1.25 m above take-off (15 s period, 80 s), lands and asks the bridge to disarm.
 mavlink_bridge:
   ros__parameters:
     connection:
-      url: udpin:0.0.0.0:14540
+      url: udpin:127.0.0.1:14540        # loopback only
+      heartbeat_timeout_s: 2.5          # PX4 beats at 1 Hz
     autopilot: px4
     setpoint: {rate_hz: 100.0, mode: attitude, command_timeout_s: 0.3, stale_action: stop}
     thrust:
-      hover_throttle: 0.6               # MPC_THR_HOVER of the gz x500 (check: param show)
-      max_thrust_n: 13.1                # 0.8 kg × 9.81 / 0.6; adaptation absorbs the rest
-      curve: linear
+      hover_throttle: 0.0               # 0 = read MPC_THR_HOVER from the vehicle at connect
+      max_thrust_n: 0.0                 # 0 = through the hover point: hover_thrust_n / hover
+      hover_thrust_n: 7.848             # the controller's model weight (0.8 kg x 9.81)
+      curve: linear                     # PX4 linearises with THR_MDL_FAC
     mocap: {enabled: false}
-    telemetry: {attitude_rate_hz: 50.0, local_position_rate_hz: 50.0, sys_status_rate_hz: 2.0}
+    telemetry: {attitude_rate_hz: 50.0, local_position_rate_hz: 50.0, sys_status_rate_hz: 2.0,
+                extended_sys_state_rate_hz: 5.0}
     auto_engage: true
     auto_timeout_s: 120.0
+    auto_retry_s: 1.0
 controller:
   ros__parameters:
     formulation: cascaded               # the attitude reference is what goes over MAVLink
     adaptive: true
     odom_timeout_s: 0.5                 # the estimate arrives at 50 Hz, not Vicon's 100
     engage:
-      vehicle_state_topic: vehicle/state  # command only while armed in offboard; t = 0 then
+      vehicle_state_topic: vehicle/state
+    mission:
+      enabled: true                     # take off from where it stands, relative reference
+      climb_s: 4.0
+      duration_s: 144.0                 # hold_dip: 60 + 4 + 80 s, then land
+      land_speed_mps: 0.3
+      airborne_height_m: 0.1            # adaptation frozen below this (and while on_ground)
+      disarm_service: mavlink_bridge/disarm
     reference:
-      kind: step                        # from home on the ground up to 1 m
-      step: {start_m: [0.0, 0.0, 0.0], end_m: [0.0, 0.0, 1.0], time_s: 2.0, rise_s: 4.0,
-             yaw_rad: 0.0}              # ENU yaw: east, the gz world's x; set your heading
+      kind: hold_dip                    # relative to the take-off point and heading
+      hold_dip: {hold_z_m: 1.0, hold_s: 60.0, transition_s: 4.0, z_low_m: 0.25,
+                 z_high_m: 1.25, period_s: 15.0, dip_s: 80.0, yaw_rad: 0.0}

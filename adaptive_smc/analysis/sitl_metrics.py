@@ -1,0 +1,99 @@
+"""Metrics of a SITL flight by phase: take-off transient, hold, periodic dip.
+
+The controller publishes ``controller/reference`` only while it is engaged, stamped with the
+odometry sample it answers, so in a flight record (:func:`adaptive_smc.bag.read_flight_bag`)
+the first row with a reference is the hand-over (plan time 0) and the phases follow from the
+flight plan's timing (:mod:`adaptive_smc.core.flight_plan`): take-off ``[0, climb_s]``, then
+the trajectory's own phases (:meth:`~adaptive_smc.core.trajectories.HoldThenDip.phases`) shifted
+by ``climb_s``.
+
+* ``takeoff_max_error_m`` — max ‖p − p_r‖ (Euclidean) over the climb and the first
+  ``settle_s`` after it;
+* ``hold_mean_error_m`` — mean |e| per axis over the hold, from ``settle_s`` after the climb on;
+* ``dip_mean_error_m`` — mean |e| per axis over the dip (the paper's error 1-norm).
+
+The error is against the autopilot's own estimate (``vehicle/odom``), the only position a SITL
+or real vehicle without motion capture has.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ..flight_record import FlightRecord
+from ..params.nodes import CONTROLLER_SCHEMA
+from ..params.schema import flatten_mapping
+
+AXES = ("x", "y", "z")
+SETTLE_S = 5.0
+"""Time after the climb that still counts as the take-off transient [s]."""
+
+
+@dataclass(frozen=True)
+class SitlPlan:
+    """The timing the metrics need: climb, mission length and the trajectory's phases [s]."""
+
+    climb_s: float
+    mission_s: float
+    phases: dict[str, tuple[float, float]]
+
+
+def plan_from_files(files: Sequence[Path]) -> SitlPlan:
+    """The controller's flight plan from its params files (later files override earlier)."""
+    values: dict[str, Any] = {}
+    for path in files:
+        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
+        section = (doc.get("controller") or {}).get("ros__parameters") or {}
+        values.update(flatten_mapping(section))
+    known, _ = CONTROLLER_SCHEMA.split_known(values)
+    trajectory = CONTROLLER_SCHEMA.build(known).reference.trajectory()
+    mission_s = float(values.get("mission.duration_s", 0.0))
+    phases = trajectory.phases() if hasattr(trajectory, "phases") else {}
+    return SitlPlan(float(values.get("mission.climb_s", 4.0)), mission_s, phases)
+
+
+def _mean_abs(e: np.ndarray) -> dict[str, float] | None:
+    if e.shape[0] == 0:
+        return None
+    return {axis: float(v) for axis, v in zip(AXES, np.mean(np.abs(e), axis=0))}
+
+
+def phase_metrics(record: FlightRecord, plan: SitlPlan,
+                  settle_s: float = SETTLE_S) -> dict[str, Any]:
+    """The phase metrics of one flight (module docstring); None where a phase has no samples."""
+    position = record.series.get("position_m")
+    reference = record.series.get("reference_position_m")
+    if position is None or reference is None:
+        return {"takeoff_max_error_m": None, "hold_mean_error_m": None, "dip_mean_error_m": None}
+    rows = np.flatnonzero(~np.isnan(reference).any(axis=1) & ~np.isnan(position).any(axis=1))
+    if rows.size == 0:
+        return {"takeoff_max_error_m": None, "hold_mean_error_m": None, "dip_mean_error_m": None}
+    t = (record.stamp_ns[rows] - record.stamp_ns[rows[0]]) * 1e-9
+    e = position[rows] - reference[rows]
+    takeoff = t <= plan.climb_s + settle_s
+    out: dict[str, Any] = {
+        "takeoff_max_error_m": float(np.max(np.linalg.norm(e[takeoff], axis=1)))
+        if takeoff.any() else None}
+    for name in ("hold", "dip"):
+        window = plan.phases.get(name)
+        if window is None:
+            out[f"{name}_mean_error_m"] = None
+            continue
+        start = window[0] + plan.climb_s + (settle_s if name == "hold" else 0.0)
+        end = window[1] + plan.climb_s
+        out[f"{name}_mean_error_m"] = _mean_abs(e[(t >= start) & (t <= end)])
+    return out
+
+
+def mean_over_runs(runs: Sequence[Mapping[str, Any]], key: str) -> dict[str, float] | None:
+    """Mean over the runs that have ``key`` (a per-axis dict) — for tables."""
+    values = [r[key] for r in runs if r.get(key)]
+    if not values:
+        return None
+    return {axis: float(np.mean([v[axis] for v in values])) for axis in AXES}

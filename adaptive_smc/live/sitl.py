@@ -1,0 +1,346 @@
+"""``adaptive-smc sitl``: fly a real autopilot's software-in-the-loop build from a cold boot.
+
+One run, as a real experiment would go: boot the SITL binary in its own fresh work directory;
+start recorder, controller and ``mavlink_bridge`` as separate ROS processes over DDS (this host
+only, a fresh domain); the bridge engages by itself (:mod:`adaptive_smc.mavlink.bridge.
+engagement`) once the controller reports fresh odometry; the controller takes off from where
+the vehicle stands, flies the case's reference relative to that point, lands and asks the
+bridge to disarm (:mod:`adaptive_smc.core.flight_plan`); then everything this command started
+is stopped (SIGINT, then SIGKILL of the whole process group) and the bag is analysed
+(:mod:`adaptive_smc.analysis.sitl_metrics`). ``runs`` repeats that from a cold boot each time.
+
+``controller = autopilot`` flies the same plan with the autopilot's own position controller
+(controller node ``output: position_setpoint``, bridge ``setpoint.mode: position``): the
+baseline, on the same SITL, measured in the same invocation when both are asked for.
+
+The autopilots (:data:`AUTOPILOTS`): ArduCopter SITL (``arducopter`` with its built-in quad
+model; serves MAVLink on TCP 127.0.0.1:5760 and boots only when the first client connects) and
+PX4 SITL with the SIH simulator (``px4``, airframe 10040; its offboard link sends to UDP
+127.0.0.1:14540). Building them: docs/mavlink.md, "Real SITL".
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..bag.topics import DIAGNOSTICS_TOPIC, INFO_TOPIC
+from ..resources import config_dir
+from .fly import ros_environment
+
+CONTROLLERS = ("asmc", "autopilot")
+BOOT_TIMEOUT_S = 150.0
+"""Cold boot to hand-over, at most (ArduCopter's EKF needs 10–40 s for a position) [s]."""
+LANDING_TIMEOUT_S = 60.0
+"""From the planned landing start to the disarm, at most [s]."""
+SITL_TOPICS = {  # topic: message type (the recorder's table knows the flight topics)
+    "vehicle/odom": "", "cmd/wrench": "", "cmd/attitude": "",
+    "controller/reference": "", "controller/disturbance_estimate": "",
+    "controller/sliding_surface": "",
+    "controller/state": "diagnostic_msgs/msg/DiagnosticStatus",
+    "vehicle/state": "diagnostic_msgs/msg/DiagnosticStatus",
+    "cmd/position": "geometry_msgs/msg/PoseStamped",
+    DIAGNOSTICS_TOPIC: "", INFO_TOPIC: "",
+}
+
+
+@dataclass(frozen=True)
+class SitlAutopilot:
+    """How to boot one autopilot's SITL binary and where its MAVLink link is.
+
+    Attributes:
+        name: ``ardupilot`` or ``px4``.
+        bridge_url: the bridge's ``connection.url`` for this SITL.
+        params_file: the shipped bridge + controller file (``config/mavlink/sitl_<name>.yaml``).
+        command: (binary, work dir) → (argv, extra environment).
+    """
+
+    name: str
+    bridge_url: str
+    params_file: str
+    command: Callable[[Path, Path], tuple[list[str], dict[str, str]]]
+
+
+def _ardupilot_command(binary: Path, workdir: Path) -> tuple[list[str], dict[str, str]]:
+    """ArduCopter SITL, built-in quad model, real time, our defaults file, loopback only."""
+    defaults = config_dir() / "sitl" / "arducopter.parm"
+    return ([str(binary), "--model", "quad", "--speedup", "1", "--defaults", str(defaults),
+             "--sim-address=127.0.0.1", "-I0", "--home", "47.3977,8.5456,488,0"], {})
+
+
+def px4_etc_dir(binary: Path) -> Path | None:
+    """The ROMFS ``etc`` directory of a PX4 SITL build: beside ``bin/`` (the build tree,
+    ``build/px4_sitl_default/{bin,etc}``) or inside it."""
+    for candidate in (binary.parent.parent / "etc", binary.parent / "etc"):
+        if (candidate / "init.d-posix").is_dir():
+            return candidate
+    return None
+
+
+def _px4_command(binary: Path, workdir: Path) -> tuple[list[str], dict[str, str]]:
+    """PX4 SITL with the SIH simulator, quadrotor airframe 10040, daemon mode."""
+    etc = px4_etc_dir(binary)
+    return ([str(binary), "-d", "-w", str(workdir), str(etc)],
+            {"PX4_SYS_AUTOSTART": "10040", "PX4_SIM_MODEL": "sihsim_quadx",
+             "PX4_SIMULATOR": "sihsim"})
+
+
+AUTOPILOTS: dict[str, SitlAutopilot] = {
+    "ardupilot": SitlAutopilot("ardupilot", "tcp:127.0.0.1:5760", "sitl_ardupilot.yaml",
+                               _ardupilot_command),
+    "px4": SitlAutopilot("px4", "udpin:127.0.0.1:14540", "sitl_px4.yaml", _px4_command),
+}
+
+
+def check_binary(autopilot: str, binary: str | os.PathLike[str]) -> str | None:
+    """Why ``binary`` cannot be used for ``autopilot`` (one line), or None."""
+    path = Path(binary)
+    if not path.is_file():
+        return f"--binary {path}: no such file"
+    if not os.access(path, os.X_OK):
+        return f"--binary {path}: not executable"
+    if autopilot == "px4" and px4_etc_dir(path.resolve()) is None:
+        return (f"--binary {path}: no PX4 etc/ (init.d-posix) beside or inside its directory; "
+                "point at the build's bin/px4")
+    return None
+
+
+@dataclass
+class RunOutcome:
+    """What one run did (the ``sitl.runs`` entries of ``summary.json`` come from it)."""
+
+    engaged: bool = False
+    landed: bool = False
+    disarmed: bool = False
+    failure: str = ""
+    engagement: str = ""
+    left_running: list[str] = field(default_factory=list)
+    bag: Path | None = None
+
+
+def _start(argv: list[str], env: dict[str, str], cwd: Path, log: Path) -> subprocess.Popen:
+    """A process in its own session (its whole group can be signalled), output to ``log``."""
+    handle = log.open("w", encoding="utf-8")
+    return subprocess.Popen(argv, env=env, cwd=cwd, stdout=handle, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+
+
+def _node(module: str, args: list[str], env: dict[str, str], cwd: Path, log: Path):
+    return _start([sys.executable, "-m", f"adaptive_smc.nodes.{module}", "--ros-args", *args],
+                  env, cwd, log)
+
+
+def stop_group(proc: subprocess.Popen, sig: int = signal.SIGINT,
+               timeout_s: float = 10.0) -> bool:
+    """Signal ``proc``'s process group, wait, SIGKILL the group if needed; True when nothing
+    of the group is left."""
+    for signum, wait_s in ((sig, timeout_s), (signal.SIGKILL, 5.0)):
+        try:
+            os.killpg(proc.pid, signum)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(timeout=wait_s)
+        except subprocess.TimeoutExpired:
+            continue
+        if not _group_alive(proc.pid):
+            break
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+    return not _group_alive(proc.pid)
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _state_values(msg) -> dict[str, str]:
+    return {kv.key: kv.value for kv in msg.values}
+
+
+def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline_s: float,
+           info: str, progress=None) -> RunOutcome:
+    """Follow ``vehicle/state`` and ``controller/state`` until the vehicle has landed and is
+    disarmed, the engagement ended otherwise, a process died or ``deadline_s`` passed."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from std_msgs.msg import String
+
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    outcome = RunOutcome()
+    latest: dict[str, dict[str, str]] = {"vehicle": {}, "controller": {}}
+    rclpy.init(args=[])
+    try:
+        node = rclpy.create_node("adaptive_smc_sitl")
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        info_pub = node.create_publisher(String, INFO_TOPIC, latched)
+        node.create_subscription(DiagnosticStatus, "vehicle/state",
+                                 lambda m: latest.__setitem__("vehicle", _state_values(m)), 10)
+        node.create_subscription(DiagnosticStatus, "controller/state",
+                                 lambda m: latest.__setitem__("controller", _state_values(m)), 10)
+        next_info = 0.0
+        while time.monotonic() < deadline_s:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            if time.monotonic() >= next_info:  # repeated: the recorder may join late
+                info_pub.publish(String(data=info))
+                next_info = time.monotonic() + 1.0
+            vehicle, controller = latest["vehicle"], latest["controller"]
+            outcome.engagement = vehicle.get("engagement", outcome.engagement)
+            outcome.engaged |= vehicle.get("engaged") == "True"
+            outcome.landed |= controller.get("phase") == "landed"
+            if progress is not None:
+                progress(controller.get("phase", "boot"), vehicle.get("engagement", "boot"))
+            if outcome.landed and vehicle.get("armed") == "False":
+                outcome.disarmed = True
+                return outcome
+            if outcome.engagement in ("overridden", "link_lost", "timed_out", "disarmed") \
+                    and not outcome.landed:
+                outcome.failure = (f"engagement {outcome.engagement}: "
+                                   f"{vehicle.get('engagement_reason', '')}")
+                return outcome
+            dead = [name for name, proc in processes.items() if proc.poll() is not None]
+            if dead:
+                outcome.failure = f"{', '.join(dead)} exited early (see logs/)"
+                return outcome
+        phase = latest["controller"].get("phase", "no controller state")
+        outcome.failure = (f"timed out in phase {phase!r}, engagement {outcome.engagement!r} "
+                           f"({latest['vehicle'].get('engagement_reason', 'no vehicle state')})")
+        return outcome
+    finally:
+        rclpy.shutdown()
+
+
+def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
+                  case: Path | None, controller: str, mission_s: float,
+                  progress=None) -> RunOutcome:
+    """One cold-boot run into ``run_dir`` (``sitl/`` work dir, ``logs/``, ``bag/``)."""
+    workdir, logs = run_dir / "sitl", run_dir / "logs"
+    shutil.rmtree(run_dir, ignore_errors=True)  # a cold boot: nothing from an earlier run
+    workdir.mkdir(parents=True)
+    logs.mkdir()
+    env = ros_environment(dict(os.environ, ROS_DOMAIN_ID=str(_domain_id(run_dir))))
+    argv, extra = autopilot.command(binary.resolve(), workdir)
+    params = ["--params-file", str(config_dir() / "mavlink" / autopilot.params_file)]
+    if case is not None:
+        params += ["--params-file", str(case)]
+    position = controller == "autopilot"
+    bag = run_dir / "bag"
+    topics = "[" + ",".join(f"'{t}'" for t in SITL_TOPICS) + "]"
+    types = "[" + ",".join(f"'{t}'" for t in SITL_TOPICS.values()) + "]"
+    processes = {"sitl": _start(argv, dict(env, **extra), workdir, logs / "sitl.log")}
+    processes["recorder"] = _node("recorder", ["-p", f"output:={bag}", "-p", f"topics:={topics}",
+                                               "-p", f"types:={types}"], env, run_dir,
+                                  logs / "recorder.log")
+    processes["controller"] = _node(
+        "controller", [*params, "-r", "odom:=vehicle/odom", "-p",
+                       f"output:={'position_setpoint' if position else 'attitude_thrust'}"],
+        env, run_dir, logs / "controller.log")
+    processes["mavlink_bridge"] = _node(
+        "mavlink_bridge", [*params, "-p", f"connection.url:={autopilot.bridge_url}",
+                           *(["-p", "setpoint.mode:=position"] if position else [])],
+        env, run_dir, logs / "mavlink_bridge.log")
+    info = json.dumps({"name": f"sitl/{autopilot.name}/{controller}/{run_dir.name}",
+                       "case": f"sitl_{autopilot.name}_{controller}", "formulation": "cascaded"
+                       if not position else "", "seed": -1,
+                       "meta": {"source": "adaptive-smc sitl", "autopilot": autopilot.name,
+                                "controller": controller}})
+    deadline = time.monotonic() + BOOT_TIMEOUT_S + mission_s + LANDING_TIMEOUT_S
+    try:
+        outcome = _watch(env, processes, deadline, info, progress)
+    finally:
+        left = []
+        for name in ("controller", "mavlink_bridge", "sitl", "recorder"):
+            if not stop_group(processes[name], signal.SIGINT):
+                left.append(name)
+    outcome.left_running = left
+    if left and not outcome.failure:
+        outcome.failure = f"still running after SIGKILL: {', '.join(left)}"
+    outcome.bag = bag if (bag / "metadata.yaml").exists() else None
+    return outcome
+
+
+def _domain_id(run_dir: Path) -> int:
+    """A ROS domain for one run (1…101), different for consecutive runs of one invocation."""
+    return (os.getpid() + hash(run_dir.name)) % 101 + 1
+
+
+def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, runs: int = 1,
+             controller: str = "asmc", progress=None, report=None) -> dict:
+    """``runs`` cold-boot flights into ``out/run_NN/``; ``out/summary.json`` (written last)
+    holds the ``fly`` schema over all bags plus ``"sitl"`` (module docstring).
+
+    ``report(line)`` gets one line per run. Raises ValueError for a bad autopilot/controller.
+    """
+    from ..analysis.analyze import read_records, write_summary_json
+    from ..analysis.sitl_metrics import phase_metrics, plan_from_files
+    from ..analysis.summary import summarize
+
+    if autopilot not in AUTOPILOTS:
+        raise ValueError(f"--autopilot: {autopilot!r}; allowed: {', '.join(AUTOPILOTS)}")
+    if controller not in CONTROLLERS:
+        raise ValueError(f"--controller: {controller!r}; allowed: {', '.join(CONTROLLERS)}")
+    spec = AUTOPILOTS[autopilot]
+    files = [config_dir() / "mavlink" / spec.params_file, *([case] if case else [])]
+    plan = plan_from_files(files)
+    start = time.perf_counter()
+    entries, bags = [], []
+    for k in range(runs):
+        run_dir = out / f"run_{k + 1:02d}"
+        outcome = fly_sitl_once(spec, binary, run_dir, case, controller,
+                                plan.climb_s + plan.mission_s, progress)
+        entry: dict = {"run": k + 1, "engaged": outcome.engaged, "landed": outcome.landed,
+                       "disarmed": outcome.disarmed, "failure": outcome.failure or None,
+                       "engagement": outcome.engagement,
+                       "left_running": outcome.left_running}
+        if outcome.bag is not None:
+            record = read_records([outcome.bag], workers=1)[0]
+            entry.update(phase_metrics(record, plan))
+            bags.append(outcome.bag)
+        entries.append(entry)
+        if report is not None:
+            report(_run_line(entry))
+    summary: dict = {"cases": {}}
+    if bags:
+        records = read_records(bags, workers=1)
+        summary = summarize(records)
+        from ..analysis.figures import plot_all  # matplotlib only when needed
+
+        plot_all(records, summary, out)
+    summary["sitl"] = {"autopilot": autopilot, "controller": controller,
+                       "binary": str(binary), "runs": entries,
+                       "plan": {"climb_s": plan.climb_s, "mission_s": plan.mission_s,
+                                "phases": plan.phases}}
+    summary["wall_time_s"] = time.perf_counter() - start
+    write_summary_json(summary, out / "summary.json")
+    return summary
+
+
+def _run_line(entry: dict) -> str:
+    """One line per run: outcome and the phase numbers (or why it failed)."""
+    ok = entry["engaged"] and entry["landed"] and entry["disarmed"] and not entry["left_running"]
+    head = f"run {entry['run']:2d}: {'ok    ' if ok else 'FAILED'}"
+    if entry.get("failure"):
+        return f"{head} {entry['failure']}"
+    hold, dip = entry.get("hold_mean_error_m"), entry.get("dip_mean_error_m")
+
+    def axes(v: dict | None) -> str:
+        return "-" if not v else "/".join(f"{1000 * v[a]:.1f}" for a in ("x", "y", "z"))
+    takeoff = entry.get("takeoff_max_error_m")
+    return (f"{head} take-off max {('-' if takeoff is None else f'{takeoff:.3f}')} m, hold "
+            f"x/y/z {axes(hold)} mm, dip {axes(dip)} mm")
