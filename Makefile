@@ -21,13 +21,14 @@ VENV_ENV = env -u PYTHONPATH -u LD_LIBRARY_PATH -u RMW_IMPLEMENTATION \
 	-u _ROS_WHEELS_BOOTSTRAP_COMPLETE -u ROS_STATIC_PEERS \
 	AMENT_PREFIX_PATH=$(VENV_ABS) PATH=$(VENV_ABS)/bin:$$PATH
 
-.PHONY: help bootstrap experiment results compare test lint bench clean distclean
+.PHONY: help bootstrap experiment results compare test sitl-test lint bench clean distclean
 
 help:
 	@echo "make experiment   run the paper's experiment: $(FLIGHTS) flights per case -> $(OUT)"
 	@echo "make results      both formulations + controller comparison -> docs/results.md, docs/figures/"
 	@echo "make compare      controller comparison only ($(FLIGHTS) flights per cell) -> docs/results.md"
 	@echo "make test         ruff check + the whole pytest suite"
+	@echo "make sitl-test    opt-in: fly real SITL binaries named by ARDUPILOT_SITL / PX4_SITL"
 	@echo "make lint         ruff check only"
 	@echo "make bench        run every benchmarks/*.py"
 	@echo "make bootstrap    create/refresh $(VENV) (done by every target above)"
@@ -60,6 +61,14 @@ test: bootstrap
 	if [ $$test_rc -eq 5 ]; then echo "make test: pytest collected no tests -- failing" >&2; fi; \
 	if [ $$lint_rc -ne 0 ]; then echo "make test: ruff check failed" >&2; fi; \
 	[ $$lint_rc -eq 0 ] && [ $$test_rc -eq 0 ]
+
+# Opt-in tier: real ArduCopter / PX4 SITL binaries (docs/mavlink.md, "Real SITL"). Each test
+# says what it skipped when ARDUPILOT_SITL / PX4_SITL is unset.
+sitl-test: bootstrap
+	@domain=$$(( $$$$ % 100 + 1 )); \
+	echo "make sitl-test: ARDUPILOT_SITL=$${ARDUPILOT_SITL:-<unset>} PX4_SITL=$${PX4_SITL:-<unset>}"; \
+	$(VENV_ENV) ROS_DOMAIN_ID=$$domain ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
+		$(PY) -m pytest -m sitl -rs test/test_sitl.py $(PYTEST_ARGS)
 
 lint: bootstrap
 	@$(VENV_ENV) ruff check .

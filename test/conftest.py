@@ -8,3 +8,18 @@ import importlib.util
 
 if importlib.util.find_spec("rclpy") is not None:
     from ros_harness import node_launcher, ros_client, ros_session  # noqa: F401
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """The ``sitl`` tier (real autopilot binaries, minutes per flight) is opt-in: it runs only
+    when asked for with ``-m sitl`` (``make sitl-test``); otherwise its tests are skipped with
+    the reason, so the default run stays as it is."""
+    import pytest
+
+    if "sitl" in (config.getoption("-m") or ""):
+        return
+    skip = pytest.mark.skip(reason="opt-in SITL tier: run it with `make sitl-test` (needs "
+                                   "ARDUPILOT_SITL / PX4_SITL)")
+    for item in items:
+        if "sitl" in item.keywords:
+            item.add_marker(skip)

@@ -41,6 +41,9 @@ BOOT_TIMEOUT_S = 150.0
 """Cold boot to hand-over, at most (ArduCopter's EKF needs 10–40 s for a position) [s]."""
 LANDING_TIMEOUT_S = 60.0
 """From the planned landing start to the disarm, at most [s]."""
+LINGER_S = 5.0
+"""After the engagement ended without a landing, keep recording this long (the aftermath:
+the autopilot's failsafe, the bridge reconnecting) [s]."""
 SITL_TOPICS = {  # topic: message type (the recorder's table knows the flight topics)
     "vehicle/odom": "", "cmd/wrench": "", "cmd/attitude": "",
     "controller/reference": "", "controller/disturbance_estimate": "",
@@ -174,9 +177,10 @@ def _state_values(msg) -> dict[str, str]:
 
 
 def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline_s: float,
-           info: str, progress=None) -> RunOutcome:
+           info: str, progress=None, fault=None) -> RunOutcome:
     """Follow ``vehicle/state`` and ``controller/state`` until the vehicle has landed and is
-    disarmed, the engagement ended otherwise, a process died or ``deadline_s`` passed."""
+    disarmed, the engagement ended otherwise, a process died or ``deadline_s`` passed.
+    ``fault(vehicle_state, controller_state)`` is called on every tick (fault injection)."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -206,21 +210,26 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
             outcome.landed |= controller.get("phase") == "landed"
             if progress is not None:
                 progress(controller.get("phase", "boot"), vehicle.get("engagement", "boot"))
+            if fault is not None:
+                fault(vehicle, controller)
             if outcome.landed and vehicle.get("armed") == "False":
                 outcome.disarmed = True
                 return outcome
             if outcome.engagement in ("overridden", "link_lost", "timed_out", "disarmed") \
-                    and not outcome.landed:
+                    and not outcome.landed and not outcome.failure:
                 outcome.failure = (f"engagement {outcome.engagement}: "
                                    f"{vehicle.get('engagement_reason', '')}")
-                return outcome
+                deadline_s = min(deadline_s, time.monotonic() + LINGER_S)
+                continue
             dead = [name for name, proc in processes.items() if proc.poll() is not None]
             if dead:
                 outcome.failure = f"{', '.join(dead)} exited early (see logs/)"
                 return outcome
-        phase = latest["controller"].get("phase", "no controller state")
-        outcome.failure = (f"timed out in phase {phase!r}, engagement {outcome.engagement!r} "
-                           f"({latest['vehicle'].get('engagement_reason', 'no vehicle state')})")
+        if not outcome.failure:
+            phase = latest["controller"].get("phase", "no controller state")
+            outcome.failure = (f"timed out in phase {phase!r}, engagement "
+                               f"{outcome.engagement!r} "
+                               f"({latest['vehicle'].get('engagement_reason', 'no state')})")
         return outcome
     finally:
         rclpy.shutdown()
@@ -228,8 +237,11 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
 
 def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
                   case: Path | None, controller: str, mission_s: float,
-                  progress=None) -> RunOutcome:
-    """One cold-boot run into ``run_dir`` (``sitl/`` work dir, ``logs/``, ``bag/``)."""
+                  progress=None, fault=None, bridge_url: str | None = None) -> RunOutcome:
+    """One cold-boot run into ``run_dir`` (``sitl/`` work dir, ``logs/``, ``bag/``).
+
+    ``fault`` is passed to :func:`_watch`; ``bridge_url`` replaces the autopilot's link URL
+    (a fault-injecting proxy in between)."""
     workdir, logs = run_dir / "sitl", run_dir / "logs"
     shutil.rmtree(run_dir, ignore_errors=True)  # a cold boot: nothing from an earlier run
     workdir.mkdir(parents=True)
@@ -252,7 +264,7 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
                        f"output:={'position_setpoint' if position else 'attitude_thrust'}"],
         env, run_dir, logs / "controller.log")
     processes["mavlink_bridge"] = _node(
-        "mavlink_bridge", [*params, "-p", f"connection.url:={autopilot.bridge_url}",
+        "mavlink_bridge", [*params, "-p", f"connection.url:={bridge_url or autopilot.bridge_url}",
                            *(["-p", "setpoint.mode:=position"] if position else [])],
         env, run_dir, logs / "mavlink_bridge.log")
     info = json.dumps({"name": f"sitl/{autopilot.name}/{controller}/{run_dir.name}",
@@ -262,7 +274,7 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
                                 "controller": controller}})
     deadline = time.monotonic() + BOOT_TIMEOUT_S + mission_s + LANDING_TIMEOUT_S
     try:
-        outcome = _watch(env, processes, deadline, info, progress)
+        outcome = _watch(env, processes, deadline, info, progress, fault)
     finally:
         left = []
         for name in ("controller", "mavlink_bridge", "sitl", "recorder"):

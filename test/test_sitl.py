@@ -1,0 +1,201 @@
+"""The opt-in SITL tier: real ArduCopter and PX4 (SIH) binaries, flown from a cold boot.
+
+``make sitl-test`` runs it; each test names the environment variable it needs
+(``ARDUPILOT_SITL`` = the ``arducopter`` binary, ``PX4_SITL`` = ``bin/px4`` of a SITL build)
+and is skipped, saying so, when it is unset. Building the binaries: docs/mavlink.md, "Real
+SITL". A flight takes 1–3 minutes of wall time (the autopilots run in real time).
+
+Each test flies through ``adaptive_smc.live.sitl`` — the same code as ``adaptive-smc sitl``:
+separate ROS processes over DDS, the autopilot over real loopback sockets — and judges the
+flight from the recorded bag, read back with rosbags' own reader.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+from mavlink_proxy import MavlinkProxy
+from pymavlink import mavutil
+from rosbags.highlevel import AnyReader
+
+from adaptive_smc.analysis.analyze import read_records
+from adaptive_smc.analysis.sitl_metrics import phase_metrics, plan_from_files
+from adaptive_smc.live.fly import free_loopback_port
+from adaptive_smc.live.sitl import AUTOPILOTS, check_binary, fly_sitl_once
+from adaptive_smc.resources import config_dir
+
+pytestmark = [pytest.mark.sitl, pytest.mark.ros, pytest.mark.mavlink, pytest.mark.slow]
+
+ENV = {"ardupilot": "ARDUPILOT_SITL", "px4": "PX4_SITL"}
+SHORT_PLAN = """controller:
+  ros__parameters:
+    mission: {duration_s: 49.0}
+    reference:
+      hold_dip: {hold_s: 30.0, transition_s: 4.0, dip_s: 15.0}
+"""
+"""A shorter session than the default 144 s: take-off, 30 s hold, one dip, landing."""
+HOLD_LIMIT_M = {"ardupilot": 0.015, "px4": 0.05}
+"""Mean |e| per axis in the hold. ArduCopter: the issue's 1.5 cm. PX4 SIH: the comparison with
+PX4's own controller is made by ``adaptive-smc sitl --controller autopilot`` (docs/mavlink.md);
+here a bound that a wandering or limit-cycling hover (seen: ±0.2 m) fails."""
+PILOT_MODE = {"ardupilot": 2, "px4": (3, 0)}
+"""The pilot's mode of the override test: ArduCopter ALT_HOLD; PX4 POSCTL."""
+GCS_URL = {"ardupilot": "tcp:127.0.0.1:5762", "px4": "udpin:127.0.0.1:14550"}
+"""A second MAVLink port of each SITL (ArduCopter SERIAL1; PX4's GCS link)."""
+
+
+def _binary(autopilot: str) -> Path:
+    value = os.environ.get(ENV[autopilot])
+    if not value:
+        pytest.skip(f"{ENV[autopilot]} is not set: no {autopilot} SITL binary to fly "
+                    "(docs/mavlink.md, 'Real SITL')")
+    problem = check_binary(autopilot, value)
+    if problem is not None:
+        pytest.fail(f"{ENV[autopilot]}: {problem}")
+    return Path(value)
+
+
+@pytest.fixture
+def short_case(tmp_path: Path) -> Path:
+    path = tmp_path / "short_plan.yaml"
+    path.write_text(SHORT_PLAN, encoding="utf-8")
+    return path
+
+
+def _bag_topics(bag: Path) -> dict[str, int]:
+    with AnyReader([bag]) as reader:
+        counts = {c.topic: 0 for c in reader.connections}
+        for connection, _, _ in reader.messages():
+            counts[connection.topic] += 1
+    return counts
+
+
+def _phases(bag: Path) -> list[str]:
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/controller/state"]
+        phases = []
+        for connection, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, connection.msgtype)
+            phase = {kv.key: kv.value for kv in msg.values}["phase"]
+            if not phases or phases[-1] != phase:
+                phases.append(phase)
+    return phases
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_cold_boot_flight_engages_takes_off_tracks_lands_and_disarms(autopilot, tmp_path,
+                                                                      short_case):
+    binary = _binary(autopilot)
+    spec = AUTOPILOTS[autopilot]
+    plan = plan_from_files([config_dir() / "mavlink" / spec.params_file, short_case])
+    outcome = fly_sitl_once(spec, binary, tmp_path / "run", short_case, "asmc",
+                            plan.climb_s + plan.mission_s)
+    assert not outcome.failure, outcome.failure
+    assert outcome.engaged and outcome.landed and outcome.disarmed
+    assert outcome.left_running == []
+    counts = _bag_topics(outcome.bag)  # an independent reader
+    assert counts["/vehicle/odom"] > 40 * (plan.climb_s + plan.mission_s)
+    assert counts["/cmd/wrench"] > 0
+    assert _phases(outcome.bag)[-3:] == ["mission", "landing", "landed"]
+    metrics = phase_metrics(read_records([outcome.bag], workers=1)[0], plan)
+    assert metrics["takeoff_max_error_m"] <= 0.15, metrics
+    hold = metrics["hold_mean_error_m"]
+    assert max(hold.values()) <= HOLD_LIMIT_M[autopilot], hold
+
+
+def _gcs(autopilot: str):
+    conn = mavutil.mavlink_connection(GCS_URL[autopilot], source_system=255,
+                                      source_component=190)
+    if autopilot == "px4":
+        conn.mav.heartbeat_send(6, 8, 0, 0, 0)  # PX4 answers a GCS once it heard it
+    conn.wait_heartbeat(timeout=10)
+    return conn
+
+
+def _set_pilot_mode(conn, autopilot: str) -> None:
+    if autopilot == "px4":
+        main, sub = PILOT_MODE["px4"]
+        params = (1, main, sub)
+    else:
+        params = (1, PILOT_MODE["ardupilot"], 0)
+    for _ in range(3):
+        conn.mav.command_long_send(1, 1, 176, 0, *params, 0, 0, 0, 0)
+        time.sleep(0.2)
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_pilot_mode_change_mid_flight_stops_control_and_is_never_retaken(autopilot, tmp_path,
+                                                                         short_case):
+    binary = _binary(autopilot)
+    spec = AUTOPILOTS[autopilot]
+    proxy_port = free_loopback_port(socket.SOCK_STREAM if autopilot == "ardupilot"
+                                    else socket.SOCK_DGRAM)
+    listen = 5760 if autopilot == "ardupilot" else 14540
+    proxy = MavlinkProxy("tcp" if autopilot == "ardupilot" else "udp", listen, proxy_port)
+    url = (f"tcp:127.0.0.1:{proxy_port}" if autopilot == "ardupilot"
+           else f"udpin:127.0.0.1:{proxy_port}")
+    injected: dict[str, float] = {}
+
+    def fault(vehicle: dict, controller: dict) -> None:
+        if "at" not in injected and controller.get("phase") == "mission" and \
+                float(controller.get("mission_t_s", 0)) > 8.0:
+            conn = _gcs(autopilot)
+            _set_pilot_mode(conn, autopilot)
+            conn.close()
+            injected["at"] = time.monotonic()
+    try:
+        outcome = fly_sitl_once(spec, binary, tmp_path / "run", short_case, "asmc", 120.0,
+                                fault=fault, bridge_url=url)
+    finally:
+        proxy.close()
+    assert "at" in injected, outcome.failure
+    assert outcome.engaged and outcome.engagement == "overridden", outcome.failure
+    assert proxy.commands_from_bridge(400, injected["at"]) == []  # no ARM after the override
+    assert proxy.commands_from_bridge(176, injected["at"]) == []  # no SET_MODE either
+    after = [m for t, m in proxy.from_bridge.messages if t > injected["at"] + 2.5
+             and m.get_type() in ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED")]
+    assert after == [], "setpoints streamed after the pilot took over"
+    assert outcome.left_running == []
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_link_cut_for_two_seconds_failsafe_reconnect_no_re_engagement(autopilot, tmp_path,
+                                                                       short_case):
+    binary = _binary(autopilot)
+    spec = AUTOPILOTS[autopilot]
+    proxy_port = free_loopback_port(socket.SOCK_STREAM if autopilot == "ardupilot"
+                                    else socket.SOCK_DGRAM)
+    listen = 5760 if autopilot == "ardupilot" else 14540
+    proxy = MavlinkProxy("tcp" if autopilot == "ardupilot" else "udp", listen, proxy_port)
+    url = (f"tcp:127.0.0.1:{proxy_port}" if autopilot == "ardupilot"
+           else f"udpin:127.0.0.1:{proxy_port}")
+    seen: dict[str, object] = {}
+
+    def fault(vehicle: dict, controller: dict) -> None:
+        if "cut" not in seen and controller.get("phase") == "mission" and \
+                float(controller.get("mission_t_s", 0)) > 8.0:
+            proxy.cut(2.0)
+            seen["cut"] = time.monotonic()
+        if "cut" in seen and time.monotonic() > seen["cut"] + 2.5:
+            seen.setdefault("link_after", vehicle.get("link"))
+    try:
+        outcome = fly_sitl_once(spec, binary, tmp_path / "run", short_case, "asmc", 120.0,
+                                fault=fault, bridge_url=url)
+    finally:
+        proxy.close()
+    assert "cut" in seen, outcome.failure
+    assert outcome.engaged
+    assert outcome.engagement in ("link_lost", "overridden"), outcome.failure
+    end = seen["cut"] + 2.0
+    assert proxy.commands_from_bridge(400, end) == [] and proxy.commands_from_bridge(176, end) == []
+    heard = [m for t, m in proxy.from_bridge.messages if t > end + 1.0
+             and m.get_type() == "HEARTBEAT"]
+    assert heard, "the bridge did not come back on the link after the cut"
+    assert outcome.left_running == []
