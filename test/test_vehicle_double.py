@@ -23,6 +23,7 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")  # before pymavlink is imported, as link.py does
 from pymavlink import mavutil
 
+from adaptive_smc.core.plant.ground_contact import GroundContactParams
 from adaptive_smc.core.plant.simulator import PlantParams
 from adaptive_smc.core.vehicle import GRAVITY_MPS2
 from adaptive_smc.live.fly import free_loopback_port
@@ -103,6 +104,12 @@ class Endpoint:
     def texts(self, t0: float) -> list[str]:
         return [m.text for m in self.since(t0, "STATUSTEXT")]
 
+    def first_time(self, kind: str, t0: float, where: Callable[[object], bool]) -> float | None:
+        """Arrival time of the first ``kind`` since ``t0`` that satisfies ``where``."""
+        with self._lock:
+            return next((t for t, m in self.log
+                         if t >= t0 and m.get_type() == kind and where(m)), None)
+
     def heartbeat(self, t0: float | None = None):
         """The first HEARTBEAT since ``t0`` (default: now)."""
         return self.wait("HEARTBEAT", time.monotonic() if t0 is None else t0)
@@ -120,9 +127,10 @@ class Endpoint:
 
 
 @contextmanager
-def double(autopilot: str, plant: PlantParams | None = None,
+def double(autopilot: str, plant: PlantParams | None = None, heard: bool = True,
            **overrides) -> Iterator[tuple[DoubleRunner, Endpoint]]:
-    """The double (fast delays) and an endpoint that has heard its first HEARTBEAT."""
+    """The double (fast delays) and an endpoint that has heard its first HEARTBEAT (unless
+    ``heard`` is False)."""
     port = free_loopback_port()
     created = time.monotonic()
     endpoint = Endpoint(port)
@@ -131,7 +139,8 @@ def double(autopilot: str, plant: PlantParams | None = None,
     runner = DoubleRunner.create(params, plant)
     runner.start()
     try:
-        endpoint.heartbeat(created)
+        if heard:
+            endpoint.heartbeat(created)
         yield runner, endpoint
     finally:
         runner.stop()
@@ -403,6 +412,220 @@ def test_px4_odometry_is_a_position_source_and_odometry_streams_when_asked() -> 
         assert (odom.frame_id, odom.child_frame_id) == (L.MAV_FRAME_LOCAL_NED,
                                                         L.MAV_FRAME_BODY_FRD)
         assert odom.q == pytest.approx(level_q(math.pi / 2), abs=1e-3)  # ENU yaw 0 = east
+
+
+# ------------------------------------------------------------------- boot (SITL behaviours)
+
+
+@pytest.mark.parametrize("autopilot,expected", [
+    ("ardupilot", [(L.MAV_SEVERITY_INFO, "ArduCopter V4.7.0-dev (90700977)"),
+                   (L.MAV_SEVERITY_INFO, "Frame: QUAD/X"),
+                   (L.MAV_SEVERITY_CRITICAL, "PreArm: EKF attitude is bad"),
+                   (L.MAV_SEVERITY_CRITICAL, "PreArm: Need Alt Estimate"),
+                   (L.MAV_SEVERITY_INFO, "ArduPilot Ready")]),
+    ("px4", [(L.MAV_SEVERITY_CRITICAL, "Preflight Fail: height estimate not valid"),
+             (L.MAV_SEVERITY_INFO, "Ready for takeoff!")])])
+def test_boot_texts_come_in_a_burst_of_changing_severities(autopilot: str,
+                                                           expected: list) -> None:
+    with double(autopilot, heard=False, ekf_ready_delay_s=1.0, boot_ready_s=0.4) as (_, gcs):
+        t0 = time.monotonic() - 1.0
+        gcs.wait("STATUSTEXT", t0, timeout_s=3.0, where=lambda m: m.text == expected[-1][1])
+        said = [(m.severity, m.text) for m in gcs.since(t0, "STATUSTEXT")]
+        assert said == expected
+        assert len({severity for severity, _ in said}) >= 2, "severities change"
+
+
+def test_ardupilot_waits_for_its_first_client_and_its_boot_clock_starts_then() -> None:
+    with double("ardupilot", heard=False, wait_for_client=True, ekf_ready_delay_s=1.0,
+                boot_ready_s=0.3) as (runner, gcs):
+        time.sleep(1.5)
+        assert gcs.log == [] and not runner.double.booted, "said something before its client"
+        hello = time.monotonic()
+        gcs.mav.heartbeat_send(L.MAV_TYPE_ONBOARD_CONTROLLER, L.MAV_AUTOPILOT_INVALID, 0, 0,
+                               L.MAV_STATE_ACTIVE)
+        heartbeat = gcs.wait("HEARTBEAT", hello, timeout_s=2.0)
+        assert heartbeat.autopilot == L.MAV_AUTOPILOT_ARDUPILOTMEGA
+        assert gcs.wait("ATTITUDE", hello).time_boot_ms < 500
+        assert gcs.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_FAILED, \
+            "the estimator delay counts from the boot, not from the start of the process"
+        time.sleep(max(0.0, 1.1 - (time.monotonic() - hello)))
+        assert gcs.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED
+
+
+def test_ardupilot_goes_back_to_stabilize_once_after_ready_then_keeps_the_mode() -> None:
+    with double("ardupilot", boot_ready_s=0.5, mode_reset_s=0.7) as (runner, gcs):
+        booted = time.monotonic()
+        assert gcs.command(L.MAV_CMD_DO_SET_MODE, 1, AP_GUIDED_NOGPS) == L.MAV_RESULT_ACCEPTED
+        assert gcs.heartbeat().custom_mode == AP_GUIDED_NOGPS
+        ready = gcs.wait("STATUSTEXT", booted - 0.5, timeout_s=2.0,
+                         where=lambda m: m.text == "ArduPilot Ready")
+        assert ready.severity == L.MAV_SEVERITY_INFO
+        deadline = time.monotonic() + 3.0
+        while runner.double.mode != "STABILIZE" and time.monotonic() < deadline:
+            time.sleep(0.01)
+        lost_after = time.monotonic() - gcs.first_time("STATUSTEXT", booted - 0.5,
+                                                       lambda m: m.text == "ArduPilot Ready")
+        assert lost_after == pytest.approx(0.7, abs=0.25), "GUIDED_NOGPS lost ~0.7 s after ready"
+        t1 = time.monotonic()
+        assert gcs.wait("HEARTBEAT", t1, where=lambda m: m.custom_mode == 0) is not None
+        assert gcs.command(L.MAV_CMD_DO_SET_MODE, 1, AP_GUIDED_NOGPS) == L.MAV_RESULT_ACCEPTED
+        t2 = time.monotonic()
+        time.sleep(2.2)
+        modes = {m.custom_mode for m in gcs.since(t2, "HEARTBEAT")}
+        assert modes == {AP_GUIDED_NOGPS}, "a request after the reset sticks"
+
+
+@pytest.mark.parametrize("autopilot,position_mode,refused", [
+    ("ardupilot", (1, AP_GUIDED), L.MAV_RESULT_FAILED),
+    ("px4", (1, 3, 0), L.MAV_RESULT_TEMPORARILY_REJECTED)])   # POSCTL
+def test_gps_position_only_after_its_delay_and_arming_before_it(
+        autopilot: str, position_mode: tuple, refused: int) -> None:
+    with double(autopilot, ekf_ready_delay_s=0.3, gps_position_delay_s=2.0) as (runner, gcs):
+        booted = time.monotonic()
+        time.sleep(0.5)
+        assert gcs.command(L.MAV_CMD_DO_SET_MODE, *position_mode) == refused
+        assert gcs.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED, \
+            "arming needs the attitude estimate only"
+        assert gcs.since(booted - 0.5, "LOCAL_POSITION_NED") == []
+        position = gcs.wait("LOCAL_POSITION_NED", booted, timeout_s=3.0)
+        assert 1900 <= position.time_boot_ms <= 2400
+        east, north, up = runner.state()[:3]
+        assert (position.x, position.y, position.z) == pytest.approx((north, east, -up),
+                                                                     abs=1e-3)
+        assert gcs.command(L.MAV_CMD_DO_SET_MODE, *position_mode) == L.MAV_RESULT_ACCEPTED
+        if autopilot == "ardupilot":
+            assert {"EKF3 IMU0 is using GPS", "EKF3 IMU0 origin set"} <= set(gcs.texts(booted))
+        gps = L.MAV_SYS_STATUS_SENSOR_GPS
+        assert gcs.wait("SYS_STATUS", time.monotonic()).onboard_control_sensors_health & gps
+
+
+# --------------------------------------------------------- ground, take-off, touchdown
+
+
+def landed_states(gcs: Endpoint, t0: float) -> list[int]:
+    """EXTENDED_SYS_STATE landed states since ``t0``, repeats removed."""
+    states = [m.landed_state for m in gcs.since(t0, "EXTENDED_SYS_STATE")]
+    return [s for i, s in enumerate(states) if i == 0 or s != states[i - 1]]
+
+
+def on_gear(z_m: float = 0.1) -> PlantParams:
+    """A plant whose vehicle stands on landing gear at the gear height."""
+    return replace(PlantParams(), ground_contact=GroundContactParams(enabled=True,
+                                                                     gear_height_m=z_m),
+                   initial_position_m=(0.0, 0.0, z_m))
+
+
+@pytest.mark.parametrize("autopilot,offboard,text", [
+    ("px4", PX4_OFFBOARD, "Disarmed by auto preflight disarming"),
+    ("ardupilot", (1, AP_GUIDED_NOGPS), "Disarming motors")])
+def test_idle_throttle_on_the_ground_is_no_take_off_and_disarms_after_the_delay(
+        autopilot: str, offboard: tuple, text: str) -> None:
+    with double(autopilot, auto_disarm_s=1.5, guided_options=8) as (runner, gcs):
+        gcs.stream(0.6, level_q(), 0.0)                          # PX4's pre-OFFBOARD stream
+        assert gcs.command(L.MAV_CMD_DO_SET_MODE, *offboard) == L.MAV_RESULT_ACCEPTED
+        assert gcs.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED
+        armed = time.monotonic()
+        gcs.stream(1.0, level_q(), 0.0)
+        assert runner.double.armed and not runner.flying, "zero throttle does not take off"
+        gcs.stream(0.9, level_q(), 0.0)
+        assert not runner.double.armed and not runner.flying
+        assert text in gcs.texts(armed)
+        assert not gcs.heartbeat().base_mode & L.MAV_MODE_FLAG_SAFETY_ARMED
+        assert landed_states(gcs, armed) == [L.MAV_LANDED_STATE_ON_GROUND]
+
+
+def test_extended_sys_state_streams_at_1_hz_and_follows_set_message_interval() -> None:
+    with double("px4") as (_, gcs):
+        t0 = time.monotonic()
+        time.sleep(2.05)
+        states = gcs.since(t0, "EXTENDED_SYS_STATE")
+        assert 1 <= len(states) <= 3
+        assert {(m.landed_state, m.vtol_state) for m in states} == \
+            {(L.MAV_LANDED_STATE_ON_GROUND, 0)}
+        assert gcs.command(L.MAV_CMD_SET_MESSAGE_INTERVAL, 245, 100_000) == L.MAV_RESULT_ACCEPTED
+        t1 = time.monotonic()
+        time.sleep(1.0)
+        assert len(gcs.since(t1, "EXTENDED_SYS_STATE")) == pytest.approx(10, abs=3)
+
+
+def test_ardupilot_touchdown_back_on_the_ground_then_disarm_after_disarm_delay() -> None:
+    with double("ardupilot", on_gear(), auto_disarm_s=2.0) as (runner, gcs):
+        assert gcs.command(L.MAV_CMD_SET_MESSAGE_INTERVAL, 245, 100_000) == L.MAV_RESULT_ACCEPTED
+        assert gcs.command(L.MAV_CMD_DO_SET_MODE, 1, AP_GUIDED_NOGPS) == L.MAV_RESULT_ACCEPTED
+        assert gcs.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED
+        armed = time.monotonic()
+        gcs.stream(1.5, level_q(), 0.6)                          # climb at 0.5 m/s
+        assert runner.double.lifted and runner.state()[2] > 0.3
+        gcs.stream(1.5, level_q(), 0.3)                          # descend at 0.6 m/s
+        deadline = time.monotonic() + 5.0
+        while runner.double.lifted and time.monotonic() < deadline:
+            gcs.stream(0.1, level_q(), 0.3)
+        touchdown = time.monotonic()
+        assert not runner.double.lifted and runner.double.armed, "touchdown, still armed"
+        assert runner.state()[2] == pytest.approx(0.1, abs=1e-6) and not runner.crashed
+        while runner.double.armed and time.monotonic() < touchdown + 4.0:
+            gcs.stream(0.1, level_q(), 0.3)
+        assert not runner.double.armed
+        assert time.monotonic() - touchdown == pytest.approx(2.0, abs=0.4), "DISARM_DELAY"
+        assert "Disarming motors" in gcs.texts(touchdown)
+        assert landed_states(gcs, armed) == [L.MAV_LANDED_STATE_ON_GROUND,
+                                             L.MAV_LANDED_STATE_IN_AIR,
+                                             L.MAV_LANDED_STATE_ON_GROUND]
+
+
+def test_px4_failsafe_landing_touches_down_and_disarms_after_com_disarm_land() -> None:
+    with double("px4", on_gear(), land_disarm_s=1.0) as (runner, gcs):
+        assert gcs.command(L.MAV_CMD_SET_MESSAGE_INTERVAL, 245, 100_000) == L.MAV_RESULT_ACCEPTED
+        gcs.stream(0.6, level_q(), HOVER_THROTTLE)
+        assert gcs.command(L.MAV_CMD_DO_SET_MODE, *PX4_OFFBOARD) == L.MAV_RESULT_ACCEPTED
+        assert gcs.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED
+        armed = time.monotonic()
+        gcs.stream(0.9, level_q(), 1.1 * HOVER_THROTTLE)         # lifts after the ground wait
+        assert runner.double.lifted and "Takeoff detected" in gcs.texts(armed)
+        # the setpoints stop: offboard loss → AUTO.LAND (no position source), 0.7 m/s down
+        deadline = time.monotonic() + 8.0
+        while runner.double.armed and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not runner.double.armed and not runner.crashed
+        assert runner.state()[2] == pytest.approx(0.1, abs=1e-6)
+        landed = gcs.first_time("STATUSTEXT", armed, lambda m: m.text == "Landing detected")
+        disarmed = gcs.first_time("STATUSTEXT", armed, lambda m: m.text == "Disarmed by landing")
+        assert landed is not None and disarmed is not None
+        assert disarmed - landed == pytest.approx(1.0, abs=0.3), "COM_DISARM_LAND"
+        assert landed_states(gcs, armed) == [L.MAV_LANDED_STATE_ON_GROUND,
+                                             L.MAV_LANDED_STATE_IN_AIR,
+                                             L.MAV_LANDED_STATE_LANDING,
+                                             L.MAV_LANDED_STATE_ON_GROUND]
+
+
+@pytest.mark.parametrize("autopilot,expected", [
+    ("ardupilot", {"MOT_THST_EXPO": 0.3, "MOT_SPIN_MIN": 0.0, "MOT_SPIN_MAX": 1.0,
+                   "DISARM_DELAY": 30.0}),
+    ("px4", {"THR_MDL_FAC": 0.3, "COM_DISARM_PRFLT": 30.0, "COM_DISARM_LAND": 2.0})])
+def test_parameters_answer_the_true_hover_throttle_and_disarm_delays(autopilot: str,
+                                                                      expected: dict) -> None:
+    hover_name = "MOT_THST_HOVER" if autopilot == "ardupilot" else "MPC_THR_HOVER"
+    hover = thrust_model(VehicleDoubleParams(thrust_model_factor=0.3),
+                         PlantParams().vehicle).hover_throttle
+    with double(autopilot, thrust_model_factor=0.3) as (_, gcs):
+        def read(name: str):
+            t0 = time.monotonic()
+            gcs.mav.param_request_read_send(1, 1, name.encode(), -1)
+            return gcs.wait("PARAM_VALUE", t0, where=lambda m: m.param_id == name)
+        value = read(hover_name)
+        assert value.param_value == pytest.approx(hover, abs=1e-6)
+        assert value.param_type == L.MAV_PARAM_TYPE_REAL32
+        for name, number in expected.items():
+            assert read(name).param_value == pytest.approx(number), name
+        if autopilot == "ardupilot":
+            assert read("DISARM_DELAY").param_type == L.MAV_PARAM_TYPE_INT16
+        t1 = time.monotonic()
+        gcs.mav.param_set_send(1, 1, hover_name.encode(), 0.3, L.MAV_PARAM_TYPE_REAL32)
+        echo = gcs.wait("PARAM_VALUE", t1, where=lambda m: m.param_id == hover_name)
+        assert echo.param_value == pytest.approx(hover, abs=1e-6), "the physics stays"
+        if autopilot == "ardupilot":
+            assert gcs.wait("STATUSTEXT", t1).text == f"Param write denied ({hover_name})"
+
 
 
 # ------------------------------------------------------------------------------ pure parts
