@@ -60,9 +60,10 @@ def test_shipped_mavlink_files_are_valid_for_every_node_they_configure(path: Pat
         assert set(unknown) <= _node_extras(section), f"{path.name}: {section} {unknown}"
         if section == "mavlink_bridge":
             config = BRIDGE_SCHEMA.build(values)
-            config.thrust_model()  # consistent
-            hover_n = config.thrust.hover_throttle * config.thrust.max_thrust_n
-            assert hover_n == pytest.approx(0.8 * 9.81, rel=0.02), \
+            # whatever hover throttle the vehicle reports (or the file sets), the curve must
+            # hover the controller's 0.8 kg model there
+            model = config.thrust_model(vehicle_hover_throttle=0.45)
+            assert model.hover_thrust_n == pytest.approx(0.8 * 9.81, rel=0.02), \
                 f"{path.name}: thrust model must hover the controller's 0.8 kg model"
 
 

@@ -176,8 +176,18 @@ def _state_values(msg) -> dict[str, str]:
     return {kv.key: kv.value for kv in msg.values}
 
 
+def _last_line(log: Path) -> str:
+    """The last non-empty line of a process log (why it ended, usually)."""
+    try:
+        lines = [line.strip() for line in log.read_text(errors="replace").splitlines()]
+    except OSError:
+        return f"(no {log.name})"
+    lines = [line for line in lines if line]
+    return lines[-1][:200] if lines else f"(empty {log.name})"
+
+
 def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline_s: float,
-           info: str, progress=None, fault=None) -> RunOutcome:
+           info: str, logs: Path, progress=None, fault=None) -> RunOutcome:
     """Follow ``vehicle/state`` and ``controller/state`` until the vehicle has landed and is
     disarmed, the engagement ended otherwise, a process died or ``deadline_s`` passed.
     ``fault(vehicle_state, controller_state)`` is called on every tick (fault injection)."""
@@ -223,7 +233,8 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
                 continue
             dead = [name for name, proc in processes.items() if proc.poll() is not None]
             if dead:
-                outcome.failure = f"{', '.join(dead)} exited early (see logs/)"
+                outcome.failure = "; ".join(
+                    f"{name} exited early: {_last_line(logs / (name + '.log'))}" for name in dead)
                 return outcome
         if not outcome.failure:
             phase = latest["controller"].get("phase", "no controller state")
@@ -274,7 +285,7 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
                                 "controller": controller}})
     deadline = time.monotonic() + BOOT_TIMEOUT_S + mission_s + LANDING_TIMEOUT_S
     try:
-        outcome = _watch(env, processes, deadline, info, progress, fault)
+        outcome = _watch(env, processes, deadline, info, logs, progress, fault)
     finally:
         left = []
         for name in ("controller", "mavlink_bridge", "sitl", "recorder"):
