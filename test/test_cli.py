@@ -55,7 +55,7 @@ def write_case(path: Path, experiment: dict, **sections: dict) -> Path:
 
 
 @pytest.mark.parametrize("args", [["--help"], ["experiment", "--help"], ["analyze", "--help"],
-                                  ["params", "--help"], ["fly", "--help"]],
+                                  ["params", "--help"], ["fly", "--help"], ["sitl", "--help"]],
                          ids=lambda a: " ".join(a))
 def test_help_exits_zero(args: list[str]) -> None:
     result = run_cli(*args)
@@ -87,6 +87,20 @@ def test_fly_via_mavlink_refuses_what_it_cannot_do(tmp_path: Path, extra: list[s
     case = Path(__file__).resolve().parents[1] / "config" / "case3_wall_adaptive.yaml"
     assert_usage_error(run_cli("fly", "--case", case, "--out", tmp_path / "out", *extra),
                        expected)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("kind", ["missing", "not executable", "px4 without etc"])
+def test_sitl_refuses_an_unusable_binary_in_one_line(tmp_path: Path, kind: str) -> None:
+    binary = tmp_path / "bin" / "px4"
+    if kind != "missing":
+        binary.parent.mkdir()
+        binary.write_text("#!/bin/sh\n")
+        binary.chmod(0o755 if kind == "px4 without etc" else 0o644)
+    expected = {"missing": "no such file", "not executable": "not executable",
+                "px4 without etc": "no PX4 etc/"}[kind]
+    assert_usage_error(run_cli("sitl", "--autopilot", "px4", "--binary", binary,
+                               "--out", tmp_path / "out"), "--binary", expected)
     assert not (tmp_path / "out").exists()
 
 
