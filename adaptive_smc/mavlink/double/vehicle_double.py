@@ -301,15 +301,17 @@ class SimulatedAutopilot:
             self._announce(self._clock())
 
     def _step(self, messages: list, now: float) -> list:
-        """Handle ``messages``, run the timers and the streams; the messages to send."""
+        """Handle ``messages``, stream, run the timers; the messages to send. The streams go
+        first, so the first HEARTBEAT precedes the boot texts (a bridge targets the vehicle
+        from its HEARTBEAT and may drop what came before)."""
         if self._boot_s is None:
             if not messages:
                 return []
             self._boot_s = now  # the first client message: boot starts
         for msg in messages:
             self._handle(msg, now)
-        self._update(now)
         self._stream(now)
+        self._update(now)
         outgoing, self._outbox = self._outbox, []
         return outgoing
 
