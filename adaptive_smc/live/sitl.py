@@ -72,11 +72,27 @@ class SitlAutopilot:
     command: Callable[[Path, Path], tuple[list[str], dict[str, str]]]
 
 
+ARDUCOPTER_DEFAULTS = Path("Tools") / "autotest" / "default_params" / "copter.parm"
+"""ArduPilot's own SITL parameter defaults for a copter (sensor calibrations, RC ranges, flight
+modes — what ``sim_vehicle.py -v ArduCopter`` loads), relative to the source tree."""
+
+
+def ardupilot_defaults(binary: Path) -> Path | None:
+    """``copter.parm`` of the ArduPilot tree the binary was built in (``<tree>/build/sitl/bin/
+    arducopter``), found by walking up from the resolved binary."""
+    for parent in binary.resolve().parents:
+        candidate = parent / ARDUCOPTER_DEFAULTS
+        if candidate.is_file():
+            return candidate
+    return None
+
+
 def _ardupilot_command(binary: Path, workdir: Path) -> tuple[list[str], dict[str, str]]:
-    """ArduCopter SITL, built-in quad model, real time, our defaults file, loopback only."""
-    defaults = config_dir() / "sitl" / "arducopter.parm"
-    return ([str(binary), "--model", "quad", "--speedup", "1", "--defaults", str(defaults),
-             "--sim-address=127.0.0.1", "-I0", "--home", "47.3977,8.5456,488,0"], {})
+    """ArduCopter SITL as ``sim_vehicle.py -v ArduCopter`` starts it: built-in quad model, real
+    time, the tree's copter defaults, loopback only, a fixed home (ETH Zurich, heading north)."""
+    return ([str(binary), "--model", "quad", "--speedup", "1", "--defaults",
+             str(ardupilot_defaults(binary)), "--sim-address=127.0.0.1", "-I0",
+             "--home", "47.3977,8.5456,488,0"], {})
 
 
 def px4_etc_dir(binary: Path) -> Path | None:
@@ -113,6 +129,9 @@ def check_binary(autopilot: str, binary: str | os.PathLike[str]) -> str | None:
     if autopilot == "px4" and px4_etc_dir(path.resolve()) is None:
         return (f"--binary {path}: no PX4 etc/ (init.d-posix) beside or inside its directory; "
                 "point at the build's bin/px4")
+    if autopilot == "ardupilot" and ardupilot_defaults(path) is None:
+        return (f"--binary {path}: not inside an ArduPilot tree (no {ARDUCOPTER_DEFAULTS} "
+                "above it); point at <ardupilot>/build/sitl/bin/arducopter or a link to it")
     return None
 
 
@@ -268,8 +287,9 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
     types = "[" + ",".join(f"'{t}'" for t in SITL_TOPICS.values()) + "]"
     processes = {"sitl": _start(argv, dict(env, **extra), workdir, logs / "sitl.log")}
     processes["recorder"] = _node("recorder", ["-p", f"output:={bag}", "-p", f"topics:={topics}",
-                                               "-p", f"types:={types}"], env, run_dir,
-                                  logs / "recorder.log")
+                                               "-p", f"types:={types}",
+                                               "-p", "best_effort_topics:=['vehicle/odom']"],
+                                  env, run_dir, logs / "recorder.log")
     processes["controller"] = _node(
         "controller", [*params, "-r", "odom:=vehicle/odom", "-p",
                        f"output:={'position_setpoint' if position else 'attitude_thrust'}"],

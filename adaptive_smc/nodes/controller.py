@@ -88,6 +88,8 @@ from .runner import run
 OUTPUTS = ("attitude_thrust", "position_setpoint")
 STATE_PERIOD_S = 0.1
 """``controller/state`` period [s]."""
+DISARM_RETRY_S = 1.0
+"""Period of the disarm requests after the touchdown [s]."""
 IDLE_THRUST_N = 0.0
 """Thrust commanded after the touchdown (the autopilot spins at its minimum) [N]."""
 
@@ -161,7 +163,7 @@ class ControllerNode(Node):
         self._landed_state: str | None = None
         self._last_pose: tuple[np.ndarray, float] | None = None
         self._status = PlanStatus("waiting", False, 0.0)
-        self._disarm_requested = False
+        self._disarm_asked_ns: int | None = None
         disarm_service = str(extra["mission.disarm_service"])
         self._disarm_client = (self.create_client(Trigger, disarm_service)
                                if disarm_service else None)
@@ -233,7 +235,7 @@ class ControllerNode(Node):
             self._status = self._plan.update(t_s, state.position_m[0],
                                              float(state.velocity_mps[0][2]), self._landed_state)
             self._ctrl.adapting = self._status.airborne
-            if self._status.phase == "landed" and not self._disarm_requested:
+            if self._status.phase == "landed":
                 self._request_disarm()
             track = self._plan.reference(t_s)
             return ReferenceSample(track.position_m, track.velocity_mps, track.acceleration_mps2,
@@ -269,7 +271,7 @@ class ControllerNode(Node):
         self._ctrl.reset()
         self._ctrl.weights[:] = self._initial_weights
         self._t0_ns = None
-        self._disarm_requested = False
+        self._disarm_asked_ns = None
         where = ""
         if self._plan_params is not None:
             self._plan = FlightPlan(self._plan_params, self._trajectory)
@@ -357,9 +359,17 @@ class ControllerNode(Node):
         self._pub_reference.publish(pose_msg(stamp, reference.position_m[0], level))
 
     def _request_disarm(self) -> None:
-        self._disarm_requested = True
-        self.get_logger().info("touchdown: idle thrust"
-                               + (", disarm requested" if self._disarm_client else ""))
+        """After the touchdown: ask for the disarm, again every :data:`DISARM_RETRY_S` while
+        the vehicle stays engaged (PX4 refuses it until its own land detector agrees)."""
+        now = self.get_clock().now().nanoseconds
+        if self._disarm_asked_ns is not None and \
+                now - self._disarm_asked_ns < DISARM_RETRY_S * 1e9:
+            return
+        first = self._disarm_asked_ns is None
+        self._disarm_asked_ns = now
+        if first:
+            self.get_logger().info("touchdown: idle thrust"
+                                   + (", disarm requested" if self._disarm_client else ""))
         if self._disarm_client is None:
             return
         future = self._disarm_client.call_async(Trigger.Request())

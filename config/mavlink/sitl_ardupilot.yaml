@@ -1,36 +1,51 @@
-# A whole flight against ArduCopter software-in-the-loop, no mocap: the controller flies on the
-# autopilot's own estimate (vehicle/odom). Start SITL (sim_vehicle.py -v ArduCopter, or the
-# arducopter binary: it serves tcp:127.0.0.1:5760), then — docs/mavlink.md, "ArduPilot SITL":
+# A whole flight against ArduCopter software-in-the-loop (the arducopter binary, built-in quad
+# model), no mocap: the controller flies on ArduPilot's own estimate (vehicle/odom). One command
+# does it all (docs/mavlink.md, "Real SITL"):
+#   adaptive-smc sitl --autopilot ardupilot --binary <ardupilot>/build/sitl/bin/arducopter --out DIR
+# or by hand, with SITL running (it serves tcp:127.0.0.1:5760 and boots when the first client
+# connects):
 #   ros2 run adaptive_smc mavlink_bridge --ros-args --params-file <this>
 #   ros2 run adaptive_smc controller --ros-args --params-file <this> -r odom:=vehicle/odom
-# With auto_engage the bridge switches to GUIDED_NOGPS and arms by itself, retrying while
-# ArduPilot refuses (its EKF needs ~25 s after boot). The controller waits for that (engage),
-# then holds the ground for 5 s (ArduCopter's ~4 s on the ground) and climbs to 1 m in 4 s.
+# ArduCopter's EKF has a position ~40 s after boot (LOCAL_POSITION_NED only then); the bridge
+# waits for the controller's fresh odometry, sets GUID_OPTIONS bit 3, requests GUIDED_NOGPS and
+# confirms it over 3 HEARTBEATs (ArduCopter falls back to STABILIZE ~0.2 s after "ArduPilot
+# Ready": its RC channel 5 selects FLTMODE6), arms, confirms, hands over. The controller takes
+# off from where the vehicle stands, holds 1 m for 60 s, flies the paper's dip 0.25-1.25 m above
+# take-off (15 s period, 80 s), lands and asks the bridge to disarm.
 mavlink_bridge:
   ros__parameters:
     connection:
-      url: tcp:127.0.0.1:5760
-      heartbeat_timeout_s: 3.0
+      url: tcp:127.0.0.1:5760           # loopback only
+      heartbeat_timeout_s: 2.5          # ArduCopter beats at 1 Hz
     autopilot: ardupilot
     setpoint: {rate_hz: 100.0, mode: attitude, command_timeout_s: 0.3, stale_action: stop}
     thrust:
-      hover_throttle: 0.39              # MOT_THST_HOVER of the SITL quad (check: param show)
-      max_thrust_n: 20.1                # 0.8 kg × 9.81 / 0.39; adaptation absorbs the rest
-      curve: linear
+      hover_throttle: 0.0               # 0 = read MOT_THST_HOVER from the vehicle at connect
+      max_thrust_n: 0.0                 # 0 = through the hover point: hover_thrust_n / hover
+      hover_thrust_n: 7.848             # the controller's model weight (0.8 kg x 9.81)
+      curve: linear                     # ArduCopter linearises with MOT_THST_EXPO
     ardupilot_set_guid_options: true    # SITL: let the bridge set GUID_OPTIONS bit 3
     mocap: {enabled: false}             # SITL has its own position (simulated GPS)
-    telemetry: {attitude_rate_hz: 50.0, local_position_rate_hz: 50.0, sys_status_rate_hz: 2.0}
+    telemetry: {attitude_rate_hz: 50.0, local_position_rate_hz: 50.0, sys_status_rate_hz: 2.0,
+                extended_sys_state_rate_hz: 5.0}
     auto_engage: true
-    auto_timeout_s: 120.0
-    auto_retry_s: 2.0
+    auto_timeout_s: 150.0
+    auto_retry_s: 1.0
 controller:
   ros__parameters:
     formulation: cascaded               # the attitude reference is what goes over MAVLink
     adaptive: true
     odom_timeout_s: 0.5                 # the estimate arrives at 50 Hz, not Vicon's 100
     engage:
-      vehicle_state_topic: vehicle/state  # command only while armed in offboard; t = 0 then
+      vehicle_state_topic: vehicle/state
+    mission:
+      enabled: true                     # take off from where it stands, relative reference
+      climb_s: 4.0
+      duration_s: 144.0                 # hold_dip: 60 + 4 + 80 s, then land
+      land_speed_mps: 0.3
+      airborne_height_m: 0.1            # adaptation frozen below this (and while on_ground)
+      disarm_service: mavlink_bridge/disarm
     reference:
-      kind: step                        # from home on the ground up to 1 m, facing north
-      step: {start_m: [0.0, 0.0, 0.0], end_m: [0.0, 0.0, 1.0], time_s: 5.0, rise_s: 4.0,
-             yaw_rad: 1.5708}           # ENU yaw: north, SITL's default heading
+      kind: hold_dip                    # relative to the take-off point and heading
+      hold_dip: {hold_z_m: 1.0, hold_s: 60.0, transition_s: 4.0, z_low_m: 0.25,
+                 z_high_m: 1.25, period_s: 15.0, dip_s: 80.0, yaw_rad: 0.0}
