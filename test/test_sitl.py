@@ -96,12 +96,12 @@ def test_cold_boot_flight_engages_takes_off_tracks_lands_and_disarms(autopilot, 
     spec = AUTOPILOTS[autopilot]
     plan = plan_from_files([config_dir() / "mavlink" / spec.params_file, short_case])
     outcome = fly_sitl_once(spec, binary, tmp_path / "run", short_case, "asmc",
-                            plan.climb_s + plan.mission_s)
+                            plan.takeoff_s + plan.mission_s)
     assert not outcome.failure, outcome.failure
     assert outcome.engaged and outcome.landed and outcome.disarmed
     assert outcome.left_running == []
     counts = _bag_topics(outcome.bag)  # an independent reader
-    assert counts["/vehicle/odom"] > 40 * (plan.climb_s + plan.mission_s)
+    assert counts["/vehicle/odom"] > 40 * (plan.takeoff_s + plan.mission_s)
     assert counts["/cmd/wrench"] > 0
     assert _phases(outcome.bag)[-3:] == ["mission", "landing", "landed"]
     metrics = phase_metrics(read_records([outcome.bag], workers=1)[0], plan)

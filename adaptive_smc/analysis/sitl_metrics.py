@@ -3,12 +3,12 @@
 The controller publishes ``controller/reference`` only while it is engaged, stamped with the
 odometry sample it answers, so in a flight record (:func:`adaptive_smc.bag.read_flight_bag`)
 the first row with a reference is the hand-over (plan time 0) and the phases follow from the
-flight plan's timing (:mod:`adaptive_smc.core.flight_plan`): take-off ``[0, climb_s]``, then
-the trajectory's own phases (:meth:`~adaptive_smc.core.trajectories.HoldThenDip.phases`) shifted
-by ``climb_s``.
+flight plan's timing (:mod:`adaptive_smc.core.flight_plan`): take-off ``[0, spool_s +
+climb_s]``, then the trajectory's own phases
+(:meth:`~adaptive_smc.core.trajectories.HoldThenDip.phases`) shifted by that.
 
-* ``takeoff_max_error_m`` — max ‖p − p_r‖ (Euclidean) over the climb and the first
-  ``settle_s`` after it;
+* ``takeoff_max_error_m`` — max ‖p − p_r‖ (Euclidean) from the hand-over over the spool-up,
+  the climb and the first ``settle_s`` after it;
 * ``hold_mean_error_m`` — mean |e| per axis over the hold, from ``settle_s`` after the climb on;
 * ``dip_mean_error_m`` — mean |e| per axis over the dip (the paper's error 1-norm).
 
@@ -42,6 +42,12 @@ class SitlPlan:
     climb_s: float
     mission_s: float
     phases: dict[str, tuple[float, float]]
+    spool_s: float = 0.0
+
+    @property
+    def takeoff_s(self) -> float:
+        """Hand-over to the start of the trajectory [s]."""
+        return self.spool_s + self.climb_s
 
 
 def plan_from_files(files: Sequence[Path]) -> SitlPlan:
@@ -55,7 +61,8 @@ def plan_from_files(files: Sequence[Path]) -> SitlPlan:
     trajectory = CONTROLLER_SCHEMA.build(known).reference.trajectory()
     mission_s = float(values.get("mission.duration_s", 0.0))
     phases = trajectory.phases() if hasattr(trajectory, "phases") else {}
-    return SitlPlan(float(values.get("mission.climb_s", 4.0)), mission_s, phases)
+    return SitlPlan(float(values.get("mission.climb_s", 4.0)), mission_s, phases,
+                    float(values.get("mission.spool_s", 0.0)))
 
 
 def _mean_abs(e: np.ndarray) -> dict[str, float] | None:
@@ -76,7 +83,7 @@ def phase_metrics(record: FlightRecord, plan: SitlPlan,
         return {"takeoff_max_error_m": None, "hold_mean_error_m": None, "dip_mean_error_m": None}
     t = (record.stamp_ns[rows] - record.stamp_ns[rows[0]]) * 1e-9
     e = position[rows] - reference[rows]
-    takeoff = t <= plan.climb_s + settle_s
+    takeoff = t <= plan.takeoff_s + settle_s
     out: dict[str, Any] = {
         "takeoff_max_error_m": float(np.max(np.linalg.norm(e[takeoff], axis=1)))
         if takeoff.any() else None}
@@ -85,8 +92,8 @@ def phase_metrics(record: FlightRecord, plan: SitlPlan,
         if window is None:
             out[f"{name}_mean_error_m"] = None
             continue
-        start = window[0] + plan.climb_s + (settle_s if name == "hold" else 0.0)
-        end = window[1] + plan.climb_s
+        start = window[0] + plan.takeoff_s + (settle_s if name == "hold" else 0.0)
+        end = window[1] + plan.takeoff_s
         out[f"{name}_mean_error_m"] = _mean_abs(e[(t >= start) & (t <= end)])
     return out
 

@@ -7,12 +7,16 @@ ground and back. :class:`FlightPlan` wraps any trajectory of :mod:`.trajectories
 
 ``waiting`` → ``takeoff`` → ``mission`` → ``landing`` → ``landed``
 
-* ``takeoff`` (``climb_s``): a quintic from the take-off point p₀ (the vehicle's position when
-  the autopilot hands it over) to p₀ + r(0), the trajectory's first point;
+* ``takeoff`` (``spool_s`` + ``climb_s``): the reference holds the take-off point p₀ (the
+  vehicle's position when the autopilot hands it over) for ``spool_s`` — the autopilot's motor
+  start after arming (ArduCopter holds the motors 2 s after arming and spools up over
+  ``MOT_SPOOL_TIME`` 0.5 s; PX4 ``COM_SPOOLUP_TIME`` 1 s), during which it ignores thrust —
+  then climbs along a quintic of ``climb_s`` to p₀ + r(0), the trajectory's first point;
 * ``mission`` (``mission_s``; 0 = forever): p₀ + r(t − climb_s), yaw ψ₀ + ψ_r;
-* ``landing``: from the mission's last point straight down at ``land_speed_mps`` to
-  ``sink_m`` below p₀ (a vehicle that tracks it pushes on the ground rather than hovering just
-  above it) until the touchdown;
+* ``landing``: from the mission's last point straight down at ``land_speed_mps``, on below p₀
+  (at most ``sink_m``) until the touchdown: a vehicle that tracks it pushes on the ground rather
+  than hovering just above it, and an autopilot position controller keeps descending until its
+  own land detector agrees (PX4 refuses a disarm before that);
 * ``landed``: touchdown detected — the command goes to idle and the autopilot is asked to
   disarm.
 
@@ -44,6 +48,7 @@ class FlightPlanParams:
     """See the module docstring. Times [s], heights [m], speeds [m/s].
 
     Attributes:
+        spool_s: time the reference holds the take-off point before the climb.
         climb_s: duration of the take-off quintic.
         mission_s: how long the trajectory is flown before landing; 0 = no landing.
         land_speed_mps: descent speed of the landing.
@@ -52,10 +57,11 @@ class FlightPlanParams:
         touchdown_height_m, touchdown_speed_mps, touchdown_s: the touchdown test.
     """
 
+    spool_s: float = 0.0
     climb_s: float = 4.0
     mission_s: float = 0.0
     land_speed_mps: float = 0.3
-    sink_m: float = 0.3
+    sink_m: float = 2.0
     airborne_height_m: float = 0.1
     touchdown_height_m: float = 0.08
     touchdown_speed_mps: float = 0.1
@@ -69,7 +75,8 @@ class PlanStatus:
     Attributes:
         phase: one of :data:`PHASES`.
         airborne: the vehicle counts as airborne (adaptation may run).
-        mission_t_s: time on the trajectory (t − climb_s; negative during the take-off) [s].
+        mission_t_s: time on the trajectory (t − spool_s − climb_s; negative during the
+            take-off) [s].
     """
 
     phase: str
@@ -113,11 +120,11 @@ class FlightPlan:
         p = self.params
         if self._landing_from is not None:
             return self._landing_reference(t_s)
-        t_mission = max(t_s - p.climb_s, 0.0)
+        t_mission = max(t_s - p.spool_s - p.climb_s, 0.0)
         track = self.trajectory.sample(np.array([t_mission]))
-        if t_s < p.climb_s:
+        if t_s < p.spool_s + p.climb_s:
             first = track.position_m[0].copy()
-            pos, vel, acc = quintic(np.array([t_s]), 0.0, p.climb_s, first)
+            pos, vel, acc = quintic(np.array([t_s]), p.spool_s, p.climb_s, first)
             track = ReferenceTrack(pos, vel, acc, track.yaw_rad, np.zeros(1))
         track.position_m = track.position_m + self.origin_m
         track.yaw_rad = track.yaw_rad + self.origin_yaw_rad
@@ -144,9 +151,10 @@ class FlightPlan:
         if self.phase in ("takeoff", "mission"):
             if not self.airborne and height >= p.airborne_height_m and not ground_says_landed:
                 self.airborne = True
-            if self.phase == "takeoff" and t_s >= p.climb_s:
+            start_s = p.spool_s + p.climb_s
+            if self.phase == "takeoff" and t_s >= start_s:
                 self.phase = "mission"
-            if self.phase == "mission" and p.mission_s > 0.0 and t_s >= p.climb_s + p.mission_s:
+            if self.phase == "mission" and p.mission_s > 0.0 and t_s >= start_s + p.mission_s:
                 last = self.reference(t_s)
                 self._landing_from = (t_s, last.position_m[0].copy(), float(last.yaw_rad[0]))
                 self.phase = "landing"
@@ -162,4 +170,4 @@ class FlightPlan:
             elif t_s - self._still_since_s >= p.touchdown_s:
                 self.phase = "landed"
                 self.airborne = False
-        return PlanStatus(self.phase, self.airborne, t_s - p.climb_s)
+        return PlanStatus(self.phase, self.airborne, t_s - p.spool_s - p.climb_s)

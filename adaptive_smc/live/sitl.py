@@ -346,7 +346,7 @@ def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, 
     for k in range(runs):
         run_dir = out / f"run_{k + 1:02d}"
         outcome = fly_sitl_once(spec, binary, run_dir, case, controller,
-                                plan.climb_s + plan.mission_s, progress)
+                                plan.takeoff_s + plan.mission_s, progress)
         entry: dict = {"run": k + 1, "engaged": outcome.engaged, "landed": outcome.landed,
                        "disarmed": outcome.disarmed, "failure": outcome.failure or None,
                        "engagement": outcome.engagement,
@@ -367,7 +367,8 @@ def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, 
         plot_all(records, summary, out)
     summary["sitl"] = {"autopilot": autopilot, "controller": controller,
                        "binary": str(binary), "runs": entries,
-                       "plan": {"climb_s": plan.climb_s, "mission_s": plan.mission_s,
+                       "plan": {"spool_s": plan.spool_s, "climb_s": plan.climb_s,
+                                "mission_s": plan.mission_s,
                                 "phases": plan.phases}}
     summary["wall_time_s"] = time.perf_counter() - start
     write_summary_json(summary, out / "summary.json")

@@ -113,6 +113,8 @@ EXTRA = {
     "mission.enabled": (False, ParamSpec(
         "fly the reference as a flight from the take-off point: take-off, relative reference, "
         "landing, touchdown (needs engage.vehicle_state_topic)")),
+    "mission.spool_s": (0.0, ParamSpec("after the hand-over, hold the take-off point this long "
+                                       "(the autopilot's motor start) [s]", low=0.0, high=30.0)),
     "mission.climb_s": (4.0, ParamSpec("take-off quintic to the reference's first point [s]",
                                        low=0.5, high=120.0)),
     "mission.duration_s": (0.0, ParamSpec("reference time flown before landing; 0 = no "
@@ -156,6 +158,7 @@ class ControllerNode(Node):
                 raise ParameterError("mission.enabled: needs engage.vehicle_state_topic (the "
                                      "take-off point is where the vehicle is handed over)")
             self._plan_params = FlightPlanParams(
+                spool_s=float(extra["mission.spool_s"]),
                 climb_s=float(extra["mission.climb_s"]),
                 mission_s=float(extra["mission.duration_s"]),
                 land_speed_mps=float(extra["mission.land_speed_mps"]),

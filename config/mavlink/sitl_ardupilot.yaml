@@ -40,6 +40,7 @@ controller:
       vehicle_state_topic: vehicle/state
     mission:
       enabled: true                     # take off from where it stands, relative reference
+      spool_s: 3.0                     # ArduCopter: motors held 2 s after arming, 0.5 s spool-up
       climb_s: 4.0
       duration_s: 144.0                 # hold_dip: 60 + 4 + 80 s, then land
       land_speed_mps: 0.3

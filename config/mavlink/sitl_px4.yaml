@@ -36,6 +36,7 @@ controller:
       vehicle_state_topic: vehicle/state
     mission:
       enabled: true                     # take off from where it stands, relative reference
+      spool_s: 1.0                     # PX4 COM_SPOOLUP_TIME
       climb_s: 4.0
       duration_s: 144.0                 # hold_dip: 60 + 4 + 80 s, then land
       land_speed_mps: 0.3
