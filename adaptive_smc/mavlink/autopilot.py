@@ -50,6 +50,7 @@ class AutopilotProfile:
         name: ``px4`` or ``ardupilot``.
         mav_autopilot: its ``MAV_AUTOPILOT`` value in HEARTBEAT.
         offboard_mode: the mode the bridge requests to fly attitude targets.
+        land_mode: the autopilot's own landing mode (``~/land``).
         attitude_modes: every mode in which the autopilot flies SET_ATTITUDE_TARGET (ArduCopter
             flies them in GUIDED too, PX4 only in OFFBOARD).
         modes: mode name → ``custom_mode`` as the HEARTBEAT reports it.
@@ -60,6 +61,7 @@ class AutopilotProfile:
     mav_autopilot: int
     offboard_mode: str
     attitude_modes: frozenset[str]
+    land_mode: str = "LAND"
     modes: dict[str, int] = field(default_factory=dict)
     set_mode_params: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
@@ -84,7 +86,7 @@ class AutopilotProfile:
 
 
 PX4 = AutopilotProfile(
-    name="px4", mav_autopilot=MAV_AUTOPILOT_PX4, offboard_mode="OFFBOARD",
+    name="px4", mav_autopilot=MAV_AUTOPILOT_PX4, offboard_mode="OFFBOARD", land_mode="AUTO.LAND",
     attitude_modes=frozenset({"OFFBOARD"}),
     modes={name: _px4_custom_mode(*mm) for name, mm in _PX4_MODES.items()},
     set_mode_params={name: (float(MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(main), float(sub))

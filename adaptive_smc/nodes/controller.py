@@ -90,6 +90,8 @@ STATE_PERIOD_S = 0.1
 """``controller/state`` period [s]."""
 DISARM_RETRY_S = 1.0
 """Period of the disarm requests after the touchdown [s]."""
+DISARM_ATTEMPTS = 3
+"""Disarm requests before the landing is handed to the autopilot (``mission.land_service``)."""
 IDLE_THRUST_N = 0.0
 """Thrust commanded after the touchdown (the autopilot spins at its minimum) [N]."""
 
@@ -126,6 +128,10 @@ EXTRA = {
         high=5.0)),
     "mission.disarm_service": ("", ParamSpec(
         "std_srvs/Trigger called after the touchdown (the bridge's ~/disarm); '' = none")),
+    "mission.land_service": ("", ParamSpec(
+        "std_srvs/Trigger called when the disarm is still refused after "
+        "DISARM_ATTEMPTS requests (the bridge's ~/land: the autopilot's own landing mode "
+        "finishes the landing); '' = none")),
 }
 
 
@@ -170,6 +176,9 @@ class ControllerNode(Node):
         disarm_service = str(extra["mission.disarm_service"])
         self._disarm_client = (self.create_client(Trigger, disarm_service)
                                if disarm_service else None)
+        land_service = str(extra["mission.land_service"])
+        self._land_client = self.create_client(Trigger, land_service) if land_service else None
+        self._disarm_attempts = 0
         self._ctrl = AdaptiveSlidingModeController([self.params.controller])
         self._trajectory = self.params.reference.trajectory()
         self._setpoint: PoseStamped | None = None
@@ -275,6 +284,7 @@ class ControllerNode(Node):
         self._ctrl.weights[:] = self._initial_weights
         self._t0_ns = None
         self._disarm_asked_ns = None
+        self._disarm_attempts = 0
         where = ""
         if self._plan_params is not None:
             self._plan = FlightPlan(self._plan_params, self._trajectory)
@@ -370,10 +380,16 @@ class ControllerNode(Node):
             return
         first = self._disarm_asked_ns is None
         self._disarm_asked_ns = now
+        self._disarm_attempts += 1
         if first:
             self.get_logger().info("touchdown: idle thrust"
                                    + (", disarm requested" if self._disarm_client else ""))
-        if self._disarm_client is None:
+        if self._disarm_attempts == DISARM_ATTEMPTS + 1 and self._land_client is not None:
+            self.get_logger().warning(f"disarm refused {DISARM_ATTEMPTS} times: handing the "
+                                      "landing to the autopilot")
+            self._land_client.call_async(Trigger.Request())
+            return
+        if self._disarm_client is None or self._disarm_attempts > DISARM_ATTEMPTS + 1:
             return
         future = self._disarm_client.call_async(Trigger.Request())
         future.add_done_callback(lambda f: self.get_logger().info(

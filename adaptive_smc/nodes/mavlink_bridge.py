@@ -12,8 +12,9 @@ the controller's ``odom`` to it to fly without mocap), ``vehicle/state``
 (diagnostic_msgs/DiagnosticStatus: mode, armed, engagement, engaged, landed state, link,
 stream; 2 Hz and at every engagement change), ``vehicle/battery`` (sensor_msgs/BatteryState)
 and ``/diagnostics`` (1 Hz). Services (std_srvs/Trigger): ``~/arm``, ``~/disarm``,
-``~/start_offboard`` — each answers with the autopilot's COMMAND_ACK result — and
-``~/engage`` (restart the engagement sequence after it ended). All MAVLink work is in
+``~/start_offboard`` — each answers with the autopilot's COMMAND_ACK result —, ``~/land``
+(hand the vehicle back to the autopilot's landing mode) and ``~/engage`` (restart the
+engagement sequence after it ended). All MAVLink work is in
 :mod:`adaptive_smc.mavlink.bridge`; NED/FRD never leaves that package.
 """
 
@@ -128,7 +129,8 @@ class MavlinkBridgeNode(Node):
         commands = self._bridge.commands
         self._service_host = _ServiceHost(self, {"arm": commands.arm, "disarm": commands.disarm,
                                                  "start_offboard": commands.start_offboard,
-                                                 "engage": self._bridge.restart_engagement})
+                                                 "engage": self._bridge.restart_engagement,
+                                                 "land": self._bridge.land})
         self.create_timer(0.5, self._publish_state)
         self.create_timer(1.0, self._publish_diagnostics)
         self._bridge.start()

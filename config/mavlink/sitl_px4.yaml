@@ -42,6 +42,7 @@ controller:
       land_speed_mps: 0.3
       airborne_height_m: 0.1            # adaptation frozen below this (and while on_ground)
       disarm_service: mavlink_bridge/disarm
+      land_service: mavlink_bridge/land  # if the disarm stays refused (the autopilot lands)
     reference:
       kind: hold_dip                    # relative to the take-off point and heading
       hold_dip: {hold_z_m: 1.0, hold_s: 60.0, transition_s: 4.0, z_low_m: 0.25,

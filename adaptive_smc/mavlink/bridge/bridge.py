@@ -618,6 +618,15 @@ class MavlinkBridge:
         self._notify_engagement()
         return True, "engage: sequence restarted"
 
+    def land(self) -> tuple[bool, str]:
+        """The operator's (or the flight plan's) ``~/land``: hand the vehicle back to the
+        autopilot's own landing mode; the engagement ends (``handed_back``)."""
+        machine = self.engagement
+        if machine is not None and machine.engaged:
+            machine.hand_back("handed back: the autopilot lands", time.monotonic())
+            self._notify_engagement()
+        return self.commands.land()
+
     def _view(self, now: float) -> VehicleView:
         ready, at = self._controller_ready
         controller_ready = (not self.config.controller_state_topic

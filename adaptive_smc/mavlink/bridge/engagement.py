@@ -9,7 +9,7 @@ States (docs/mavlink.md, "Engagement"), in order::
 
     waiting_link → waiting_controller → setup → requesting_mode → confirming_mode
       → arming → confirming_armed → engaged
-    terminal: overridden | disarmed | link_lost | timed_out
+    terminal: overridden | disarmed | link_lost | timed_out | handed_back
 
 * ``waiting_link`` — no vehicle HEARTBEAT (or the link is lost) before the hand-over.
 * ``waiting_controller`` — the controller does not report fresh, finite odometry yet, or the
@@ -28,9 +28,11 @@ States (docs/mavlink.md, "Engagement"), in order::
 
 After the hand-over a mode the bridge did not ask for is a pilot override (``overridden``); a
 disarm ends the flight (``disarmed``); a lost link ends it too (``link_lost``: the autopilot's
-failsafe acts, and the bridge never re-takes a vehicle by itself). Only :meth:`restart` (the
-operator's ``~/engage`` service) leaves a terminal state. Before the hand-over a lost link
-goes back to ``waiting_link``. ``timeout_s`` without reaching ``engaged`` → ``timed_out``.
+failsafe acts, and the bridge never re-takes a vehicle by itself). :meth:`hand_back` gives
+the vehicle back to the autopilot on purpose (``handed_back``: the bridge asked for its
+landing mode, ``~/land``). Only :meth:`restart` (the operator's ``~/engage`` service) leaves a
+terminal state. Before the hand-over a lost link goes back to ``waiting_link``. ``timeout_s``
+without reaching ``engaged`` → ``timed_out``.
 
 ``manual`` (no ``auto_engage``): no requests are made — the operator arms and switches modes
 (``~/arm``, ``~/start_offboard``) — but the hand-over is still confirmed the same way (armed in
@@ -43,7 +45,7 @@ from dataclasses import dataclass
 
 PRE_ENGAGEMENT = ("waiting_link", "waiting_controller", "setup", "requesting_mode",
                   "confirming_mode", "arming", "confirming_armed")
-TERMINAL = ("overridden", "disarmed", "link_lost", "timed_out")
+TERMINAL = ("overridden", "disarmed", "link_lost", "timed_out", "handed_back")
 STATES = (*PRE_ENGAGEMENT, "engaged", *TERMINAL)
 
 
@@ -124,6 +126,11 @@ class Engagement:
         self._start_s = now_s
         self._pending = None
         self._go("waiting_link", "restarted by the operator", now_s)
+
+    def hand_back(self, reason: str, now_s: float) -> None:
+        """The bridge gives the vehicle back to the autopilot (e.g. its own landing mode)."""
+        self._pending = None
+        self._go("handed_back", reason, now_s)
 
     def _go(self, state: str, reason: str, now_s: float) -> None:
         if state != self.state or not self.history:

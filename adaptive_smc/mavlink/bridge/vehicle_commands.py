@@ -168,6 +168,16 @@ class VehicleCommands:
         return self._answer(self._command(MAV_CMD_DO_SET_MODE, profile.set_mode_params[mode]),
                             f"set mode {mode}")
 
+    def land(self) -> tuple[bool, str]:
+        """MAV_CMD_DO_SET_MODE to the autopilot's own landing mode (PX4 AUTO.LAND, ArduPilot
+        LAND): it lands and disarms by itself."""
+        profile = self._profile()
+        if profile is None:
+            return False, "land: no autopilot heartbeat yet"
+        return self._answer(self._command(MAV_CMD_DO_SET_MODE,
+                                          profile.set_mode_params[profile.land_mode]),
+                            f"set mode {profile.land_mode}")
+
     def offboard_mode(self) -> str | None:
         """The mode this bridge flies in: PX4 OFFBOARD; ArduPilot GUIDED_NOGPS for attitude
         targets, GUIDED for position targets (they need its position controller)."""
