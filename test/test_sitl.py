@@ -110,6 +110,15 @@ def test_cold_boot_flight_engages_takes_off_tracks_lands_and_disarms(autopilot, 
     assert max(hold.values()) <= HOLD_LIMIT_M[autopilot], hold
 
 
+def _proxy(autopilot: str) -> tuple[MavlinkProxy, str]:
+    """A cutting proxy in front of the SITL's bridge link, and the URL the bridge uses for it."""
+    if autopilot == "ardupilot":
+        port = free_loopback_port(socket.SOCK_STREAM)
+        return MavlinkProxy("tcp", 5760, port), f"tcp:127.0.0.1:{port}"
+    port = free_loopback_port(socket.SOCK_DGRAM)
+    return MavlinkProxy("udp", 14540, port), f"udpin:127.0.0.1:{port}"
+
+
 def _gcs(autopilot: str):
     conn = mavutil.mavlink_connection(GCS_URL[autopilot], source_system=255,
                                       source_component=190)
@@ -135,12 +144,7 @@ def test_pilot_mode_change_mid_flight_stops_control_and_is_never_retaken(autopil
                                                                          short_case):
     binary = _binary(autopilot)
     spec = AUTOPILOTS[autopilot]
-    proxy_port = free_loopback_port(socket.SOCK_STREAM if autopilot == "ardupilot"
-                                    else socket.SOCK_DGRAM)
-    listen = 5760 if autopilot == "ardupilot" else 14540
-    proxy = MavlinkProxy("tcp" if autopilot == "ardupilot" else "udp", listen, proxy_port)
-    url = (f"tcp:127.0.0.1:{proxy_port}" if autopilot == "ardupilot"
-           else f"udpin:127.0.0.1:{proxy_port}")
+    proxy, url = _proxy(autopilot)
     injected: dict[str, float] = {}
 
     def fault(vehicle: dict, controller: dict) -> None:
@@ -170,12 +174,7 @@ def test_link_cut_for_two_seconds_failsafe_reconnect_no_re_engagement(autopilot,
                                                                        short_case):
     binary = _binary(autopilot)
     spec = AUTOPILOTS[autopilot]
-    proxy_port = free_loopback_port(socket.SOCK_STREAM if autopilot == "ardupilot"
-                                    else socket.SOCK_DGRAM)
-    listen = 5760 if autopilot == "ardupilot" else 14540
-    proxy = MavlinkProxy("tcp" if autopilot == "ardupilot" else "udp", listen, proxy_port)
-    url = (f"tcp:127.0.0.1:{proxy_port}" if autopilot == "ardupilot"
-           else f"udpin:127.0.0.1:{proxy_port}")
+    proxy, url = _proxy(autopilot)
     seen: dict[str, object] = {}
 
     def fault(vehicle: dict, controller: dict) -> None:

@@ -246,45 +246,44 @@ class MavlinkBridge:
 
     def submit_position(self, stamp_ns: int, position_enu_m, yaw_enu_rad: float) -> None:
         """A ``cmd/position`` message (``setpoint.mode: position``): world ENU [m], yaw [rad]."""
-        if self.config.setpoint.mode != "position":
-            return
+        if self.config.setpoint.mode == "position":
+            self._accept(lambda: position_target(position_enu_m, yaw_enu_rad),
+                         self._keep_position, self._send_position)
+
+    def _submit(self, pair: PairedCommand | None) -> None:
+        if pair is not None and self.config.setpoint.mode != "position":
+            self._accept(lambda: self._target_for(pair), self._keep_attitude,
+                         self._send_setpoint)
+
+    def _keep_position(self, target: PositionTarget) -> None:
+        self._last_position = target
+
+    def _keep_attitude(self, target: AttitudeTarget) -> None:
+        self._last_target = target
+
+    def _accept(self, make, keep, send) -> None:
+        """One controller command: ``make()`` its target (a ValueError — CommandError among
+        them — is counted and reported, nothing sent), ``keep`` it as the newest, ``send`` it
+        at once."""
         with self._lock:
             self.counters.commands += 1
             try:
-                target = position_target(position_enu_m, yaw_enu_rad)
+                target = make()
             except ValueError as exc:
                 self.counters.commands_rejected += 1
                 self._problems["command"] = str(exc)
                 return
             self._problems.pop("command", None)
-            self._last_position = target
+            keep(target)
             self._last_command_s = time.monotonic()
             self._commanded = True
             self._stale = False
-            self._send_position(target)
-
-    def _submit(self, pair: PairedCommand | None) -> None:
-        if pair is None or self.config.setpoint.mode == "position":
-            return
-        with self._lock:
-            self.counters.commands += 1
-            try:
-                if self.throttle is None:
-                    raise CommandError("thrust model unknown: the vehicle's hover throttle has "
-                                       "not been read yet (thrust.hover_throttle = 0)")
-                target = self._target_for(pair)
-            except CommandError as exc:
-                self.counters.commands_rejected += 1
-                self._problems["command"] = str(exc)
-                return
-            self._problems.pop("command", None)
-            self._last_target = target
-            self._last_command_s = time.monotonic()
-            self._commanded = True
-            self._stale = False
-            self._send_setpoint(target)
+            send(target)
 
     def _target_for(self, pair: PairedCommand) -> AttitudeTarget:
+        if self.throttle is None:
+            raise CommandError("thrust model unknown: the vehicle's hover throttle has not "
+                               "been read yet (thrust.hover_throttle = 0)")
         voltage = (self.telemetry.battery_voltage_v
                    if self._thrust_model is not None and self._thrust_model.battery_compensation
                    else None)
