@@ -189,6 +189,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
 def cmd_sitl(args: argparse.Namespace) -> int:
     """Boot a real autopilot's SITL, fly the plan with the ASMC (or the autopilot's own
     position controller), land, disarm, analyse; ``--runs`` times from a cold boot."""
+    from .analysis.sitl_metrics import axes_mm
     from .live.sitl import check_binary, run_sitl
     from .sim.experiment import OutputError, prepare_output
 
@@ -223,6 +224,11 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     runs = summary["sitl"]["runs"]
     good = sum(1 for r in runs if r["engaged"] and r["landed"] and r["disarmed"]
                and not r["left_running"])
+    together = summary["sitl"]["all"]
+    worst = together["takeoff_max_error_m"]
+    print(f"all runs: take-off max |e| {'-' if worst is None else f'{worst:.3f}'} m; mean |e| "
+          f"x / y / z: hold {axes_mm(together['hold_mean_error_m'])} mm, dip "
+          f"{axes_mm(together['dip_mean_error_m'])} mm")
     print(f"{good}/{len(runs)} runs engaged, landed and disarmed; results in "
           f"{out}/summary.json, figures in {out}/figures, logs and bags in {out}/run_*/")
     return 0 if good == len(runs) else 1

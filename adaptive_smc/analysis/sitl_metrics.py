@@ -19,7 +19,7 @@ or real vehicle without motion capture has.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -98,9 +98,44 @@ def phase_metrics(record: FlightRecord, plan: SitlPlan,
     return out
 
 
+def mission_only(record: FlightRecord, plan: SitlPlan) -> FlightRecord:
+    """A copy of ``record`` whose reference is kept only from the hand-over to the start of the
+    landing, so the ``fly``-schema error norms cover the flown plan: in the landing the
+    reference deliberately goes on below the ground until the touchdown."""
+    reference = record.series.get("reference_position_m")
+    if reference is None:
+        return record
+    rows = np.flatnonzero(~np.isnan(reference).any(axis=1))
+    if rows.size == 0:
+        return record
+    t = (record.stamp_ns - record.stamp_ns[rows[0]]) * 1e-9
+    trimmed = reference.copy()
+    trimmed[t > plan.takeoff_s + plan.mission_s] = np.nan
+    series = dict(record.series, reference_position_m=trimmed)
+    return replace(record, series=series)
+
+
 def mean_over_runs(runs: Sequence[Mapping[str, Any]], key: str) -> dict[str, float] | None:
     """Mean over the runs that have ``key`` (a per-axis dict) — for tables."""
     values = [r[key] for r in runs if r.get(key)]
     if not values:
         return None
     return {axis: float(np.mean([v[axis] for v in values])) for axis in AXES}
+
+
+def across_runs(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The runs together: how many engaged / landed / disarmed, the worst take-off and the
+    mean hold and dip errors per axis (``summary.json`` → ``sitl.all``)."""
+    takeoff = [r["takeoff_max_error_m"] for r in runs if r.get("takeoff_max_error_m") is not None]
+    return {"runs": len(runs),
+            **{key: sum(1 for r in runs if r.get(key)) for key in ("engaged", "landed",
+                                                                  "disarmed")},
+            "left_running": sum(1 for r in runs if r.get("left_running")),
+            "takeoff_max_error_m": max(takeoff) if takeoff else None,
+            "hold_mean_error_m": mean_over_runs(runs, "hold_mean_error_m"),
+            "dip_mean_error_m": mean_over_runs(runs, "dip_mean_error_m")}
+
+
+def axes_mm(values: Mapping[str, float] | None) -> str:
+    """``x / y / z`` of a per-axis error in millimetres (``-`` when absent), for one-liners."""
+    return "-" if not values else " / ".join(f"{1000 * values[a]:.1f}" for a in AXES)

@@ -326,12 +326,13 @@ def _domain_id(run_dir: Path) -> int:
 def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, runs: int = 1,
              controller: str = "asmc", progress=None, report=None) -> dict:
     """``runs`` cold-boot flights into ``out/run_NN/``; ``out/summary.json`` (written last)
-    holds the ``fly`` schema over all bags plus ``"sitl"`` (module docstring).
+    holds the ``fly`` schema over all bags (hand-over to landing start) plus ``"sitl"``
+    (module docstring).
 
     ``report(line)`` gets one line per run. Raises ValueError for a bad autopilot/controller.
     """
     from ..analysis.analyze import read_records, write_summary_json
-    from ..analysis.sitl_metrics import phase_metrics, plan_from_files
+    from ..analysis.sitl_metrics import across_runs, mission_only, phase_metrics, plan_from_files
     from ..analysis.summary import summarize
 
     if autopilot not in AUTOPILOTS:
@@ -360,13 +361,13 @@ def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, 
             report(_run_line(entry))
     summary: dict = {"cases": {}}
     if bags:
-        records = read_records(bags, workers=1)
+        records = [mission_only(r, plan) for r in read_records(bags, workers=1)]
         summary = summarize(records)
         from ..analysis.figures import plot_all  # matplotlib only when needed
 
         plot_all(records, summary, out)
     summary["sitl"] = {"autopilot": autopilot, "controller": controller,
-                       "binary": str(binary), "runs": entries,
+                       "binary": str(binary), "runs": entries, "all": across_runs(entries),
                        "plan": {"spool_s": plan.spool_s, "climb_s": plan.climb_s,
                                 "mission_s": plan.mission_s,
                                 "phases": plan.phases}}
@@ -381,10 +382,9 @@ def _run_line(entry: dict) -> str:
     head = f"run {entry['run']:2d}: {'ok    ' if ok else 'FAILED'}"
     if entry.get("failure"):
         return f"{head} {entry['failure']}"
-    hold, dip = entry.get("hold_mean_error_m"), entry.get("dip_mean_error_m")
+    from ..analysis.sitl_metrics import axes_mm
 
-    def axes(v: dict | None) -> str:
-        return "-" if not v else "/".join(f"{1000 * v[a]:.1f}" for a in ("x", "y", "z"))
     takeoff = entry.get("takeoff_max_error_m")
     return (f"{head} take-off max {('-' if takeoff is None else f'{takeoff:.3f}')} m, hold "
-            f"x/y/z {axes(hold)} mm, dip {axes(dip)} mm")
+            f"x / y / z {axes_mm(entry.get('hold_mean_error_m'))} mm, dip "
+            f"{axes_mm(entry.get('dip_mean_error_m'))} mm")

@@ -1,0 +1,82 @@
+"""SITL phase metrics (adaptive_smc.analysis.sitl_metrics) on made-up flight records: pure."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from adaptive_smc.analysis.sitl_metrics import (
+    SitlPlan,
+    across_runs,
+    axes_mm,
+    mission_only,
+    phase_metrics,
+    plan_from_files,
+)
+from adaptive_smc.flight_record import FlightRecord
+from adaptive_smc.resources import config_dir
+
+PLAN = SitlPlan(climb_s=4.0, mission_s=20.0, phases={"hold": (0.0, 10.0), "dip": (12.0, 20.0)},
+                spool_s=1.0)
+
+
+def _record(error_of_t, engaged_after_s: float = 2.0, duration_s: float = 35.0) -> FlightRecord:
+    t = np.arange(0.0, duration_s, 0.02)
+    reference = np.zeros((t.size, 3))
+    reference[t < engaged_after_s] = np.nan  # no reference before the hand-over
+    position = np.array([error_of_t(ti - engaged_after_s) for ti in t])
+    return FlightRecord("f", "c", "cascaded", 0, (t * 1e9).astype(np.int64),
+                        {"position_m": position, "reference_position_m": reference})
+
+
+def _phase_error(tp: float) -> tuple[float, float, float]:
+    if tp < 5.0 + 5.0:  # spool + climb + settle: the take-off transient
+        return (0.0, 0.0, 0.1)
+    if tp <= 15.0:  # hold (from 10 s of plan time)
+        return (0.01, -0.02, 0.005)
+    return (0.03, 0.0, -0.04)
+
+
+def test_phases_follow_the_plan_from_the_hand_over():
+    metrics = phase_metrics(_record(_phase_error), PLAN)
+    assert metrics["takeoff_max_error_m"] == pytest.approx(0.1)
+    assert metrics["hold_mean_error_m"] == pytest.approx({"x": 0.01, "y": 0.02, "z": 0.005})
+    assert metrics["dip_mean_error_m"] == pytest.approx({"x": 0.03, "y": 0.0, "z": 0.04})
+
+
+def test_no_reference_no_numbers():
+    record = _record(_phase_error)
+    record.series["reference_position_m"][:] = np.nan
+    assert phase_metrics(record, PLAN) == {"takeoff_max_error_m": None,
+                                           "hold_mean_error_m": None, "dip_mean_error_m": None}
+
+
+def test_mission_only_drops_the_landing_reference():
+    record = mission_only(_record(_phase_error), PLAN)
+    t = record.t_s
+    reference = record.series["reference_position_m"]
+    assert np.isnan(reference[t > 2.0 + 25.0 + 0.05]).all()
+    assert not np.isnan(reference[(t > 2.1) & (t < 26.9)]).any()
+
+
+def test_across_runs_counts_and_averages():
+    runs = [{"engaged": True, "landed": True, "disarmed": True, "left_running": [],
+             "takeoff_max_error_m": 0.1, "hold_mean_error_m": {"x": 0.01, "y": 0.02, "z": 0.0},
+             "dip_mean_error_m": None},
+            {"engaged": True, "landed": False, "disarmed": False, "left_running": ["sitl"],
+             "takeoff_max_error_m": 0.2, "hold_mean_error_m": {"x": 0.03, "y": 0.0, "z": 0.02},
+             "dip_mean_error_m": None}]
+    together = across_runs(runs)
+    assert (together["engaged"], together["landed"], together["disarmed"],
+            together["left_running"]) == (2, 1, 1, 1)
+    assert together["takeoff_max_error_m"] == 0.2
+    assert together["hold_mean_error_m"] == pytest.approx({"x": 0.02, "y": 0.01, "z": 0.01})
+    assert together["dip_mean_error_m"] is None
+    assert axes_mm(together["hold_mean_error_m"]) == "20.0 / 10.0 / 10.0"
+
+
+@pytest.mark.parametrize("name", ["sitl_ardupilot.yaml", "sitl_px4.yaml"])
+def test_the_shipped_sitl_files_plan_the_issues_session(name):
+    plan = plan_from_files([config_dir() / "mavlink" / name])
+    assert plan.climb_s == 4.0 and plan.mission_s == 144.0
+    assert plan.phases == {"hold": (0.0, 60.0), "dip": (64.0, 144.0)}
