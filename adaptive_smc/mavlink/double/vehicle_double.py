@@ -496,14 +496,18 @@ class SimulatedAutopilot:
             if self.rules.flight_texts is not None:
                 self._text(MAV_SEVERITY_INFO, self.rules.flight_texts[1])
 
+    def _after_landing(self) -> int:
+        """Index into the rules' (before take-off, after a landing) pairs."""
+        return 1 if self._flew_since_arming else 0
+
     def _auto_disarm_due(self, now: float) -> bool:
         """On the ground (and so at zero throttle) for the autopilot's disarm delay; a delay
         ≤ 0 never disarms."""
-        delay = self.onboard.get(self.rules.disarm_delay_params[self._flew_since_arming])
+        delay = self.onboard.get(self.rules.disarm_delay_params[self._after_landing()])
         return delay > 0.0 and now - self._on_ground_since_s >= delay
 
     def _auto_disarm(self) -> None:
-        self._text(MAV_SEVERITY_INFO, self.rules.disarm_texts[self._flew_since_arming])
+        self._text(MAV_SEVERITY_INFO, self.rules.disarm_texts[self._after_landing()])
         self._disarm()
 
     def _setpoint_failsafes(self, now: float) -> None:
