@@ -139,31 +139,45 @@ def _set_pilot_mode(conn, autopilot: str) -> None:
         time.sleep(0.2)
 
 
-@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
-def test_pilot_mode_change_mid_flight_stops_control_and_is_never_retaken(autopilot, tmp_path,
-                                                                         short_case):
+FAULT_AT_MISSION_S = 8.0
+"""The faults strike this far into the hold, well after the take-off transient [s]."""
+
+
+def _fly_with_fault(autopilot: str, run_dir: Path, case: Path, inject):
+    """Fly through a proxy; ``inject(proxy)`` once, ``FAULT_AT_MISSION_S`` into the mission.
+    Returns (outcome, proxy, monotonic time of the injection or None, link state 2.5 s after)."""
     binary = _binary(autopilot)
-    spec = AUTOPILOTS[autopilot]
     proxy, url = _proxy(autopilot)
-    injected: dict[str, float] = {}
+    seen: dict[str, object] = {}
 
     def fault(vehicle: dict, controller: dict) -> None:
-        if "at" not in injected and controller.get("phase") == "mission" and \
-                float(controller.get("mission_t_s", 0)) > 8.0:
-            conn = _gcs(autopilot)
-            _set_pilot_mode(conn, autopilot)
-            conn.close()
-            injected["at"] = time.monotonic()
+        if "at" not in seen and controller.get("phase") == "mission" and \
+                float(controller.get("mission_t_s", 0)) > FAULT_AT_MISSION_S:
+            inject(proxy)
+            seen["at"] = time.monotonic()
+        if "at" in seen and time.monotonic() > seen["at"] + 2.5:
+            seen.setdefault("link_after", vehicle.get("link"))
     try:
-        outcome = fly_sitl_once(spec, binary, tmp_path / "run", short_case, "asmc", 120.0,
+        outcome = fly_sitl_once(AUTOPILOTS[autopilot], binary, run_dir, case, "asmc", 120.0,
                                 fault=fault, bridge_url=url)
     finally:
         proxy.close()
-    assert "at" in injected, outcome.failure
+    return outcome, proxy, seen.get("at"), seen.get("link_after")
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_pilot_mode_change_mid_flight_stops_control_and_is_never_retaken(autopilot, tmp_path,
+                                                                         short_case):
+    def pilot(_proxy: MavlinkProxy) -> None:
+        conn = _gcs(autopilot)
+        _set_pilot_mode(conn, autopilot)
+        conn.close()
+    outcome, proxy, at, _ = _fly_with_fault(autopilot, tmp_path / "run", short_case, pilot)
+    assert at is not None, outcome.failure
     assert outcome.engaged and outcome.engagement == "overridden", outcome.failure
-    assert proxy.commands_from_bridge(400, injected["at"]) == []  # no ARM after the override
-    assert proxy.commands_from_bridge(176, injected["at"]) == []  # no SET_MODE either
-    after = [m for t, m in proxy.from_bridge.messages if t > injected["at"] + 2.5
+    assert proxy.commands_from_bridge(400, at) == []  # no ARM after the override
+    assert proxy.commands_from_bridge(176, at) == []  # no SET_MODE either
+    after = [m for t, m in proxy.from_bridge.messages if t > at + 2.5
              and m.get_type() in ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED")]
     assert after == [], "setpoints streamed after the pilot took over"
     assert outcome.left_running == []
@@ -172,29 +186,15 @@ def test_pilot_mode_change_mid_flight_stops_control_and_is_never_retaken(autopil
 @pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
 def test_link_cut_for_two_seconds_failsafe_reconnect_no_re_engagement(autopilot, tmp_path,
                                                                        short_case):
-    binary = _binary(autopilot)
-    spec = AUTOPILOTS[autopilot]
-    proxy, url = _proxy(autopilot)
-    seen: dict[str, object] = {}
-
-    def fault(vehicle: dict, controller: dict) -> None:
-        if "cut" not in seen and controller.get("phase") == "mission" and \
-                float(controller.get("mission_t_s", 0)) > 8.0:
-            proxy.cut(2.0)
-            seen["cut"] = time.monotonic()
-        if "cut" in seen and time.monotonic() > seen["cut"] + 2.5:
-            seen.setdefault("link_after", vehicle.get("link"))
-    try:
-        outcome = fly_sitl_once(spec, binary, tmp_path / "run", short_case, "asmc", 120.0,
-                                fault=fault, bridge_url=url)
-    finally:
-        proxy.close()
-    assert "cut" in seen, outcome.failure
+    outcome, proxy, at, link_after = _fly_with_fault(autopilot, tmp_path / "run", short_case,
+                                                     lambda proxy: proxy.cut(2.0))
+    assert at is not None, outcome.failure
     assert outcome.engaged
     assert outcome.engagement in ("link_lost", "overridden"), outcome.failure
-    end = seen["cut"] + 2.0
+    end = at + 2.0
     assert proxy.commands_from_bridge(400, end) == [] and proxy.commands_from_bridge(176, end) == []
     heard = [m for t, m in proxy.from_bridge.messages if t > end + 1.0
              and m.get_type() == "HEARTBEAT"]
     assert heard, "the bridge did not come back on the link after the cut"
+    assert link_after is not None
     assert outcome.left_running == []
