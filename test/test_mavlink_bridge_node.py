@@ -221,11 +221,11 @@ def test_mixed_severity_statustext_does_not_deafen_the_node(bridge_and_vehicle,
     for severity in (6, 6, 4, 3, 6, 2, 7, 5):
         vehicle.send("statustext", severity, f"boot text at severity {severity}".encode())
         time.sleep(0.05)
-    time.sleep(0.5)
-    for _ in range(20):
+    node.wait_for_output("boot text at severity 2")  # logged: the handler did not raise
+    deadline = time.monotonic() + 20.0  # telemetry until it arrives (DDS matching under load)
+    while not len(odom_log) and time.monotonic() < deadline:
         vehicle.send("attitude", 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         vehicle.send("local_position_ned", 0, 1.0, 2.0, -0.5, 0.0, 0.0, 0.0)
         time.sleep(0.05)
-    odom_log.wait_for(1, timeout_s=5.0)
-    node.wait_for_output("boot text at severity 2")
+    assert len(odom_log), "the bridge no longer hears the vehicle after the boot texts"
     assert node.alive()
