@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -218,6 +219,8 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     def report(line: str) -> None:
         last["line"] = ""
         print(line, flush=True)
+    # SIGTERM ends the command like Ctrl-C: the finally blocks stop every process it started
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     summary = run_sitl(args.autopilot, Path(args.binary), out,
                        case=Path(args.case) if args.case else None, runs=args.runs,
                        controller=args.controller, progress=progress, report=report)
