@@ -87,3 +87,22 @@ def test_hold_then_dip_phases_and_continuity():
     assert z[0] == 1.0 and z[t.searchsorted(64.0)] == pytest.approx(0.25, abs=1e-3)
     assert z.min() == pytest.approx(0.25, abs=1e-6) and z.max() == pytest.approx(1.25, abs=1e-4)
     assert np.max(np.abs(np.diff(z))) < 0.005  # ≤ 0.5 m/s, no jump
+
+
+def test_odometry_settles_only_after_a_whole_quiet_window():
+    from adaptive_smc.core.flight_plan import OdometrySettling
+
+    settle = OdometrySettling(window_s=3.0, spread_m=0.05)
+    assert not settle.settled()
+    for k in range(100):  # converging: 0.2 m/s drift over 5 s
+        settle.add(k * 0.05, (0.0, 0.0, 0.7 - 0.2 * k * 0.05))
+    assert not settle.settled()
+    for k in range(100, 150):  # 2.5 s quiet: the window still holds the drift's end
+        settle.add(k * 0.05, (0.0, 0.0, -0.3 + 0.001 * (k % 3)))
+    assert not settle.settled()
+    for k in range(150, 170):  # 3.5 s quiet
+        settle.add(k * 0.05, (0.0, 0.0, -0.3 + 0.001 * (k % 3)))
+    assert settle.settled()
+    settle.add(8.5, (0.2, 0.0, -0.3))  # a jump: not settled again
+    assert not settle.settled()
+    assert OdometrySettling(0.0, 0.05).settled()  # off

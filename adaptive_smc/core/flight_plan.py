@@ -32,6 +32,7 @@ for a steady state before they declare a landing).
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -171,3 +172,39 @@ class FlightPlan:
                 self.phase = "landed"
                 self.airborne = False
         return PlanStatus(self.phase, self.airborne, t_s - p.spool_s - p.climb_s)
+
+
+class OdometrySettling:
+    """Whether an estimate has settled: every position of the last ``window_s`` within
+    ``spread_m`` per axis (max − min). An autopilot's estimate keeps converging for seconds
+    after boot (PX4 SIH: its z wanders to a different offset each run for ~10 s); a take-off
+    point taken before that is not where the vehicle stands once the estimate has settled.
+
+    ``window_s`` 0: always settled. Times [s] are the odometry stamps.
+    """
+
+    def __init__(self, window_s: float, spread_m: float) -> None:
+        self.window_s = window_s
+        self.spread_m = spread_m
+        self._samples: deque[tuple[float, np.ndarray]] = deque()
+
+    def add(self, t_s: float, position_m) -> None:
+        """One odometry position (3,) at stamp ``t_s``."""
+        if self.window_s <= 0.0:
+            return
+        self._samples.append((t_s, np.asarray(position_m, dtype=float).copy()))
+        while self._samples and self._samples[0][0] < t_s - self.window_s - 1.0:
+            self._samples.popleft()
+
+    def settled(self) -> bool:
+        """The last ``window_s`` are covered and within ``spread_m`` per axis."""
+        if self.window_s <= 0.0:
+            return True
+        if not self._samples:
+            return False
+        newest = self._samples[-1][0]
+        recent = [p for t, p in self._samples if t >= newest - self.window_s]
+        if self._samples[0][0] > newest - self.window_s:
+            return False  # not yet a whole window of odometry
+        spread = np.ptp(np.array(recent), axis=0)
+        return bool(np.all(spread <= self.spread_m))

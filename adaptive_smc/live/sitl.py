@@ -104,22 +104,12 @@ def px4_etc_dir(binary: Path) -> Path | None:
     return None
 
 
-PX4_EXPERIMENT_PARAMS = {"EKF2_HGT_REF": "0"}
-"""PX4 parameters of the experiment (``PX4_PARAM_<name>`` at boot, PX4's ``rcS``; a value in
-the caller's environment wins). ``EKF2_HGT_REF`` 0 = barometric height: SIH's default GPS
-height wanders by ±0.5 m, so the paper's dip to 0.25 m above the take-off point met the real
-ground in one of ten runs (PX4 declared a landing and disarmed mid-dip). ArduCopter's EKF3
-uses the barometer by default (``EK3_SRC1_POSZ`` 1)."""
-
-
 def _px4_command(binary: Path, workdir: Path) -> tuple[list[str], dict[str, str]]:
     """PX4 SITL with the SIH simulator, quadrotor airframe 10040, daemon mode."""
     etc = px4_etc_dir(binary)
-    params = {f"PX4_PARAM_{name}": os.environ.get(f"PX4_PARAM_{name}", value)
-              for name, value in PX4_EXPERIMENT_PARAMS.items()}
     return ([str(binary), "-d", "-w", str(workdir), str(etc)],
             {"PX4_SYS_AUTOSTART": "10040", "PX4_SIM_MODEL": "sihsim_quadx",
-             "PX4_SIMULATOR": "sihsim", **params})
+             "PX4_SIMULATOR": "sihsim"})
 
 
 AUTOPILOTS: dict[str, SitlAutopilot] = {

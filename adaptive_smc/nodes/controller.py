@@ -65,7 +65,7 @@ from std_srvs.srv import Trigger
 from ..core.controllers.asmc import AdaptiveSlidingModeController
 from ..core.controllers.interface import ControlOutput, ReferenceSample, VehicleState
 from ..core.controllers.weights_file import load_weights, save_weights
-from ..core.flight_plan import FlightPlan, FlightPlanParams, PlanStatus
+from ..core.flight_plan import FlightPlan, FlightPlanParams, OdometrySettling, PlanStatus
 from ..core.numeric import SCALAR as SCALAR_OPS
 from ..core.rotations import euler_from_quaternion, quaternion_from_euler
 from ..core.vehicle import GRAVITY_MPS2
@@ -108,6 +108,12 @@ EXTRA = {
         "'' = control from the first odometry; a topic (the mavlink_bridge's vehicle/state): "
         "command only while it reports engaged, each engagement starting a new time base and "
         "the initial weights")),
+    "engage.settle_s": (0.0, ParamSpec(
+        "report ready only once the odometry has stayed within engage.settle_m for this long "
+        "(an autopilot estimate still converging on the ground); 0 = fresh is ready [s]",
+        low=0.0, high=120.0)),
+    "engage.settle_m": (0.05, ParamSpec("largest position spread per axis that counts as "
+                                        "settled [m]", low=0.001, high=10.0)),
     "output": ("attitude_thrust", ParamSpec(
         "attitude_thrust: the ASMC's cmd/attitude + cmd/wrench; position_setpoint: the "
         "reference as cmd/position for the autopilot's position controller (baseline)",
@@ -169,6 +175,8 @@ class ControllerNode(Node):
                 mission_s=float(extra["mission.duration_s"]),
                 land_speed_mps=float(extra["mission.land_speed_mps"]),
                 airborne_height_m=float(extra["mission.airborne_height_m"]))
+        self._settle = OdometrySettling(float(extra["engage.settle_s"]),
+                                        float(extra["engage.settle_m"]))
         self._landed_state: str | None = None
         self._last_pose: tuple[np.ndarray, float] | None = None
         self._status = PlanStatus("waiting", False, 0.0)
@@ -318,6 +326,7 @@ class ControllerNode(Node):
             o = msg.pose.pose.orientation
             yaw = euler_from_quaternion(SCALAR_OPS, o.w, o.x, o.y, o.z)[2]
             self._last_pose = (state.position_m[0].copy(), yaw)
+            self._settle.add(stamp * 1e-9, state.position_m[0])
             if not self._engaged:
                 self._counts["not_engaged"] += 1
                 return
@@ -404,7 +413,8 @@ class ControllerNode(Node):
                      and self._failsafe_since_ns is None)
             plan = self._plan
             values = {
-                "odometry_fresh": str(fresh), "engaged": str(self._engaged),
+                "odometry_fresh": str(fresh),
+                "ready": str(fresh and self._settle.settled()), "engaged": str(self._engaged),
                 "phase": self._status.phase if plan is not None else (
                     "tracking" if self._engaged else "waiting"),
                 "airborne": str(self._status.airborne), "adapting": str(self._ctrl.adapting),

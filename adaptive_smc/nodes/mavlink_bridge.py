@@ -154,7 +154,8 @@ class MavlinkBridgeNode(Node):
 
     def _on_controller_state(self, msg: DiagnosticStatus) -> None:
         values = {kv.key: kv.value for kv in msg.values}
-        self._bridge.set_controller_ready(values.get("odometry_fresh") == "True")
+        self._bridge.set_controller_ready(values.get("ready", values.get("odometry_fresh"))
+                                          == "True")
 
     def _on_engagement(self, state: str) -> None:
         status = self._bridge.status()

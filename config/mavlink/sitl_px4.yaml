@@ -34,6 +34,8 @@ controller:
     odom_timeout_s: 0.5                 # the estimate arrives at 50 Hz, not Vicon's 100
     engage:
       vehicle_state_topic: vehicle/state
+      settle_s: 3.0                     # ready only once the estimate stays within 5 cm for 3 s
+      settle_m: 0.05                    # (it converges for seconds after boot)
     mission:
       enabled: true                     # take off from where it stands, relative reference
       spool_s: 1.0                     # PX4 COM_SPOOLUP_TIME
