@@ -372,10 +372,10 @@ class ControllerNode(Node):
 
     def _publish_landed(self, stamp: int, reference: ReferenceSample) -> None:
         """After the touchdown: level at the heading, idle thrust, until the disarm."""
-        level = quaternion_from_euler(SCALAR_OPS, 0.0, 0.0, self._last_yaw)
         if self._pub_position is not None:
             self._publish_position(stamp, reference)
             return
+        level = quaternion_from_euler(SCALAR_OPS, 0.0, 0.0, self._last_yaw)
         self._pub_wrench.publish(wrench_msg(stamp, IDLE_THRUST_N, (0.0, 0.0, 0.0)))
         self._pub_attitude.publish(quaternion_msg(stamp, level))
         self._pub_reference.publish(pose_msg(stamp, reference.position_m[0], level))
