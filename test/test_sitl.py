@@ -45,8 +45,10 @@ HOLD_LIMIT_M = {"ardupilot": 0.015, "px4": 0.05}
 """Mean |e| per axis in the hold. ArduCopter: the issue's 1.5 cm. PX4 SIH: the comparison with
 PX4's own controller is made by ``adaptive-smc sitl --controller autopilot`` (docs/mavlink.md);
 here a bound that a wandering or limit-cycling hover (seen: ±0.2 m) fails."""
-PILOT_MODE = {"ardupilot": 2, "px4": (3, 0)}
-"""The pilot's mode of the override test: ArduCopter ALT_HOLD; PX4 POSCTL."""
+PILOT_MODE = {"ardupilot": 2, "px4": (4, 3)}
+"""The pilot's mode of the override test: ArduCopter ALT_HOLD; PX4 Hold (AUTO.LOITER) — PX4
+SITL without a manual-control input refuses POSCTL ("Switching to Position is currently not
+available"), so the operator's override comes from the ground station, as it would without RC."""
 GCS_URL = {"ardupilot": "tcp:127.0.0.1:5762", "px4": "udpin:127.0.0.1:14550"}
 """A second MAVLink port of each SITL (ArduCopter SERIAL1; PX4's GCS link)."""
 
