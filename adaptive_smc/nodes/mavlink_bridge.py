@@ -7,14 +7,16 @@ SET_ATTITUDE_TARGET — or, with ``setpoint.mode: position``, ``cmd/position``
 ``mocap.enabled`` also ``odom`` (nav_msgs/Odometry, sensor-data QoS), forwarded as ODOMETRY /
 VISION_POSITION_ESTIMATE; and ``controller_state_topic`` (diagnostic_msgs/DiagnosticStatus,
 the controller's ``controller/state``: its ``odometry_fresh`` gates the engagement).
-Publishes ``vehicle/odom`` (nav_msgs/Odometry, ENU/FLU, the autopilot's own estimate — remap
-the controller's ``odom`` to it to fly without mocap), ``vehicle/state``
-(diagnostic_msgs/DiagnosticStatus: mode, armed, engagement, engaged, landed state, link,
-stream; 2 Hz and at every engagement change), ``vehicle/battery`` (sensor_msgs/BatteryState)
-and ``/diagnostics`` (1 Hz). Services (std_srvs/Trigger): ``~/arm``, ``~/disarm``,
-``~/start_offboard`` — each answers with the autopilot's COMMAND_ACK result —, ``~/land``
-(hand the vehicle back to the autopilot's landing mode) and ``~/engage`` (restart the
-engagement sequence after it ended). All MAVLink work is in
+Publishes ``vehicle/odom`` (nav_msgs/Odometry, ENU/FLU, the autopilot's own estimate — remap the
+controller's ``odom`` to it to fly without mocap — stamped with the autopilot's sample time
+mapped into ROS time once TIMESYNC has converged, the receipt time before; docs/timesync.md),
+``vehicle/state`` (diagnostic_msgs/DiagnosticStatus: mode, armed, engagement, engaged, landed
+state, link, stream; 2 Hz and at every engagement change), ``vehicle/battery``
+(sensor_msgs/BatteryState) and ``/diagnostics`` (1 Hz; with the TIMESYNC offset, RTT and
+jitter). Services (std_srvs/Trigger): ``~/arm``, ``~/disarm``, ``~/start_offboard`` — each
+answers with the autopilot's COMMAND_ACK result —, ``~/land`` (hand the vehicle back to the
+autopilot's landing mode) and ``~/engage`` (restart the engagement sequence after it ended).
+All MAVLink work is in
 :mod:`adaptive_smc.mavlink.bridge`; NED/FRD never leaves that package.
 """
 
@@ -57,6 +59,30 @@ def _level(status: BridgeStatus) -> int:
 
 def _optional(value: float | None, fmt: str = ".2f") -> str:
     return "unknown" if value is None else format(value, fmt)
+
+
+def _timesync_values(status: BridgeStatus) -> dict[str, str]:
+    """TIMESYNC keys of ``/diagnostics``: offset bridge clock − autopilot clock, RTT, residual
+    jitter (std of sample − prediction), convergence, counts, and how ``vehicle/odom`` is
+    stamped."""
+    t, c = status.timesync, status.timesync.counters
+
+    def ms(ns: float | None) -> str:
+        return "unknown" if ns is None else f"{ns / 1e6:.3f}"
+
+    return {"timesync.converged": str(t.converged),
+            "timesync.offset_s": "unknown" if t.offset_ns is None else f"{t.offset_ns / 1e9:.6f}",
+            "timesync.rtt_ms": ms(t.rtt_ns), "timesync.rtt_mean_ms": ms(t.rtt_mean_ns),
+            "timesync.residual_std_ms": ms(t.residual_std_ns),
+            "timesync.samples": str(t.samples), "timesync.accepted": str(c.accepted),
+            "timesync.rejected_rtt": str(c.rejected_rtt),
+            "timesync.rejected_deviation": str(c.rejected_deviation),
+            "timesync.resets": str(c.resets), "timesync.requests_sent": str(c.requests_sent),
+            "timesync.requests_answered": str(c.requests_answered),
+            "timesync.replies_unmatched": str(c.replies_unmatched),
+            "vehicle_odom.stamp": "autopilot time" if t.converged else "receipt time",
+            "vehicle_odom.stamped_autopilot": str(status.odom_stamps.autopilot_time),
+            "vehicle_odom.stamped_receipt": str(status.odom_stamps.receipt_time)}
 
 
 class _ServiceHost:
@@ -117,7 +143,8 @@ class MavlinkBridgeNode(Node):
         self._bridge = MavlinkBridge(config, on_odometry=self._publish_vehicle_odom,
                                      on_statustext=self._log_statustext,
                                      on_error=self._log_error,
-                                     on_engagement=self._on_engagement)
+                                     on_engagement=self._on_engagement,
+                                     clock_ns=lambda: self.get_clock().now().nanoseconds)
         self.create_subscription(QuaternionStamped, "cmd/attitude", self._on_attitude, 10)
         self.create_subscription(WrenchStamped, "cmd/wrench", self._on_wrench, 10)
         self.create_subscription(PoseStamped, "cmd/position", self._on_position, 10)
@@ -169,7 +196,9 @@ class MavlinkBridgeNode(Node):
         sample = OdometrySample(np.array([odom.position_m]), np.array([odom.orientation_wxyz]),
                                 np.array([odom.velocity_body_mps]),
                                 np.array([odom.angular_velocity_body_radps]))
-        self._odom_pub.publish(odometry_msg(self.get_clock().now().nanoseconds, sample))
+        stamp = odom.stamp_ns if odom.stamp_ns is not None \
+            else self.get_clock().now().nanoseconds
+        self._odom_pub.publish(odometry_msg(stamp, sample))
 
     def _log_statustext(self, severity: int, text: str) -> None:
         """STATUSTEXT at the matching ROS severity. One call site per severity: rclpy caches
@@ -234,6 +263,7 @@ class MavlinkBridgeNode(Node):
             "rx_accepted": str(lc.accepted), "rx_bad_data": str(lc.bad_data),
             "rx_signature_rejected": str(lc.signature_rejected),
             "rx_other_system": str(lc.other_system), "tx_messages": str(lc.sent),
+            **_timesync_values(s),
             **{f"rate_hz.{k}": f"{v:.1f}" for k, v in sorted(s.message_rates_hz.items())},
             **{f"interval_refused.{k}": v for k, v in s.refused_intervals.items()},
         }

@@ -83,6 +83,15 @@ BRIDGE_SPECS: dict[str, ParamSpec] = {
     "mocap.message": ParamSpec("message used", choices=MOCAP_MESSAGES, read_only=True),
     "mocap.frame": ParamSpec("ODOMETRY pose frame", choices=tuple(MOCAP_FRAMES), read_only=True),
     "mocap.rate_hz": _range("forwarding rate, at most [Hz]", 30.0, 1000.0, read_only=True),
+    "timesync.rate_hz": _range("our TIMESYNC requests to the autopilot (offset and RTT for "
+                               "/diagnostics and the vehicle/odom stamps); 0 = none. The "
+                               "autopilot's requests are always answered [Hz]", 0.0, 100.0,
+                               read_only=True),
+    "timesync.convergence_samples": _range("accepted TIMESYNC samples until the offset counts "
+                                           "as converged (PX4: 500)", 1, 100_000,
+                                           read_only=True),
+    "timesync.max_rtt_s": _range("TIMESYNC samples with a round-trip time at or above this "
+                                 "are not used [s] (PX4: 0.01)", 0.0005, 1.0, read_only=True),
     "telemetry.attitude_rate_hz": _rate("ATTITUDE rate requested (0 = leave)"),
     "telemetry.local_position_rate_hz": _rate("LOCAL_POSITION_NED rate requested (0 = leave)"),
     "telemetry.sys_status_rate_hz": _rate("SYS_STATUS rate requested (0 = leave)"),

@@ -29,6 +29,11 @@ Robustness: no exception in a message handler or a callback stops a thread; each
 (``handler_errors``), reported to ``on_error`` (at most one report per
 :data:`ERROR_REPORT_PERIOD_S` per kind) and the loop goes on.
 
+TIMESYNC (:mod:`.clock_sync`): the autopilot's requests are answered at once from the receiving
+thread with ``clock_ns`` (the clock of the mocap stamps we send); our own requests go out from
+the streaming thread at ``timesync.rate_hz``; once the offset has converged,
+:class:`VehicleOdometry` carries the autopilot's sample time on ``clock_ns`` (``stamp_ns``).
+
 Link supervision: the vehicle's HEARTBEAT older than ``heartbeat_timeout_s`` → link ``lost``
 (reported as ERROR) and the link is reopened with exponential back-off
 (``reconnect_min_s`` … ``reconnect_max_s``) until a HEARTBEAT arrives again; then the message
@@ -39,6 +44,7 @@ threads; failures are counted and reported in :class:`BridgeStatus`.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import threading
 import time
@@ -54,6 +60,8 @@ from ..autopilot import AutopilotProfile, profile_named
 from ..frames import attitude_enu_flu_to_ned_frd
 from ..link import LinkCounters, MavlinkLink
 from ..thrust_model import ThrottleCounter, ThrustModel
+from ..timesync import TimesyncStatus
+from .clock_sync import StampCounters, VehicleClock
 from .commands import Transactions
 from .config import BridgeConfig
 from .engagement import Engagement, Request, VehicleView
@@ -136,6 +144,8 @@ class BridgeStatus:
     engaged: bool = False
     landed_state: str = "undefined"
     hover_throttle: float | None = None
+    timesync: TimesyncStatus | None = None
+    odom_stamps: StampCounters | None = None
 
 
 class MavlinkBridge:
@@ -148,6 +158,8 @@ class MavlinkBridge:
         link: an already constructed link (tests); default: from ``config``.
         on_error: called with a one-line report of a failure that was caught (rate-limited).
         on_engagement: called with the new engagement state name on every change.
+        clock_ns: the clock of the stamps the bridge sends and of ``VehicleOdometry.stamp_ns``
+            [ns] (TIMESYNC, :mod:`.clock_sync`); the ROS node passes its ROS clock.
     """
 
     def __init__(self, config: BridgeConfig,
@@ -155,7 +167,8 @@ class MavlinkBridge:
                  on_statustext: Callable[[int, str], None] | None = None,
                  link: MavlinkLink | None = None,
                  on_error: Callable[[str], None] | None = None,
-                 on_engagement: Callable[[str], None] | None = None) -> None:
+                 on_engagement: Callable[[str], None] | None = None,
+                 clock_ns: Callable[[], int] = time.time_ns) -> None:
         self.config = config
         self._thrust_model: ThrustModel | None = config.thrust_model()
         self._vehicle_hover: float | None = None
@@ -172,6 +185,7 @@ class MavlinkBridge:
             None if self._thrust_model is None else ThrottleCounter(self._thrust_model))
         self.pairer = CommandPairer()
         self.rates = RateMeter()
+        self.clock = VehicleClock(config.timesync, clock_ns, config.connection.source_component)
         gain = tuple(config.setpoint.body_rate_gain)
         self._rate_loop = AttitudeRateController([AttitudeRateParams(attitude_gain=gain)],
                                                  [VehicleParams()])
@@ -435,6 +449,7 @@ class MavlinkBridge:
                 next_beat = now + HEARTBEAT_PERIOD_S
             if self._target is not None:
                 self._guarded("stream", self._stream_tick, now)
+                self._guarded("timesync", self._send_if, self.clock.request_due, now)
             time.sleep(min(period / 2.0, 0.005))
 
     # --- receiving, supervision --------------------------------------------------------------
@@ -500,6 +515,8 @@ class MavlinkBridge:
             return
         elif kind in ("COMMAND_ACK", "PARAM_VALUE"):
             self.commands.deliver(msg)
+        elif kind == "TIMESYNC":
+            self._send_if(lambda mav, _now: self.clock.on_message(msg, mav), now)
         elif kind == "ATTITUDE":
             self.telemetry.on_attitude(msg)
         elif kind == "LOCAL_POSITION_NED":
@@ -547,7 +564,15 @@ class MavlinkBridge:
 
     def _emit(self, odometry: VehicleOdometry | None) -> None:
         if odometry is not None and self._on_odometry is not None:
-            self._on_odometry(odometry)
+            self._on_odometry(dataclasses.replace(
+                odometry, stamp_ns=self.clock.stamp_ns(odometry.time_boot_us)))
+
+    def _send_if(self, make, now: float) -> None:
+        """Send ``make(mav, now)`` unless it is None or the link is closed."""
+        if self.link.is_open:
+            msg = make(self.link.mav, now)
+            if msg is not None:
+                self.link.send(msg)
 
     def _profile(self) -> AutopilotProfile | None:
         return self._forced or self.telemetry.profile
@@ -711,4 +736,5 @@ class MavlinkBridge:
             engagement=machine.state if machine else "waiting_link",
             engagement_reason=machine.reason if machine else "no vehicle heartbeat yet",
             engaged=machine is not None and machine.engaged, landed_state=self.landed_state,
-            hover_throttle=(self._thrust_model.hover_throttle if self._thrust_model else None))
+            hover_throttle=(self._thrust_model.hover_throttle if self._thrust_model else None),
+            timesync=self.clock.status(), odom_stamps=self.clock.stamps)

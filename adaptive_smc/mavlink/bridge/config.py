@@ -68,6 +68,16 @@ class MocapParams:
 
 
 @dataclass(frozen=True)
+class TimesyncParams:
+    """MAVLink TIMESYNC with the autopilot (:mod:`.clock_sync`). The autopilot's requests are
+    always answered (with the clock of the stamps the bridge sends)."""
+
+    rate_hz: float = 10.0
+    convergence_samples: int = 500
+    max_rtt_s: float = 0.010
+
+
+@dataclass(frozen=True)
 class TelemetryParams:
     """Message rates requested with MAV_CMD_SET_MESSAGE_INTERVAL (0 = leave as is)."""
 
@@ -108,6 +118,7 @@ class BridgeConfig:
     setpoint: SetpointParams = field(default_factory=SetpointParams)
     thrust: ThrustParams = field(default_factory=ThrustParams)
     mocap: MocapParams = field(default_factory=MocapParams)
+    timesync: TimesyncParams = field(default_factory=TimesyncParams)
     telemetry: TelemetryParams = field(default_factory=TelemetryParams)
     ekf_origin: EkfOriginParams = field(default_factory=EkfOriginParams)
     ardupilot_set_guid_options: bool = False

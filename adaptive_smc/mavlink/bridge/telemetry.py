@@ -43,6 +43,10 @@ class VehicleOdometry:
         velocity_body_mps: linear velocity in the body frame (FLU) [m/s].
         angular_velocity_body_radps: FLU [rad/s].
         source: the MAVLink message(s) it came from.
+        time_boot_us: the autopilot's sample time [µs since its boot] (LOCAL_POSITION_NED
+            ``time_boot_ms``, ODOMETRY ``time_usec``).
+        stamp_ns: that time on the bridge's clock once TIMESYNC has converged [ns]; None = use
+            the receipt time (:mod:`.clock_sync`).
     """
 
     position_m: tuple[float, float, float]
@@ -50,6 +54,8 @@ class VehicleOdometry:
     velocity_body_mps: tuple[float, float, float]
     angular_velocity_body_radps: tuple[float, float, float]
     source: str
+    time_boot_us: int | None = None
+    stamp_ns: int | None = None
 
 
 def _tuple(a: np.ndarray) -> tuple:
@@ -155,7 +161,8 @@ class VehicleTelemetry:
         r = quat_to_matrix(np.array([self._attitude]))[0]
         self.odometry = VehicleOdometry(_tuple(position), self._attitude,
                                         _tuple(r.T @ velocity_world), self._attitude_rates,
-                                        "LOCAL_POSITION_NED+ATTITUDE")
+                                        "LOCAL_POSITION_NED+ATTITUDE",
+                                        time_boot_us=int(msg.time_boot_ms) * 1000)
         return self.odometry
 
     def on_odometry(self, msg) -> VehicleOdometry | None:
@@ -178,5 +185,6 @@ class VehicleTelemetry:
         if not all(math.isfinite(x) for x in (*v_body, *rates, msg.x, msg.y, msg.z)):
             return None
         self.odometry = VehicleOdometry(_tuple(ned_to_enu([msg.x, msg.y, msg.z])),
-                                        _tuple(q_enu), _tuple(v_body), _tuple(rates), "ODOMETRY")
+                                        _tuple(q_enu), _tuple(v_body), _tuple(rates), "ODOMETRY",
+                                        time_boot_us=int(msg.time_usec))
         return self.odometry
