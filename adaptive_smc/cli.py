@@ -206,7 +206,7 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     except OutputError as exc:
         return _fail(prog, str(exc))
     print(f"{prog}: {args.autopilot} SITL ({args.binary}), controller {args.controller}, "
-          f"{args.runs} run(s) from a cold boot -> {out}", file=sys.stderr)
+          f"mocap {args.mocap}, {args.runs} run(s) from a cold boot -> {out}", file=sys.stderr)
 
     last = {"line": ""}
 
@@ -223,7 +223,8 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     summary = run_sitl(args.autopilot, Path(args.binary), out,
                        case=Path(args.case) if args.case else None, runs=args.runs,
-                       controller=args.controller, progress=progress, report=report)
+                       controller=args.controller, progress=progress, report=report,
+                       mocap=args.mocap)
     runs = summary["sitl"]["runs"]
     good = sum(1 for r in runs if r["engaged"] and r["landed"] and r["disarmed"]
                and not r["left_running"])
@@ -232,6 +233,12 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     print(f"all runs: take-off max |e| {'-' if worst is None else f'{worst:.3f}'} m; mean |e| "
           f"x / y / z: hold {axes_mm(together['hold_mean_error_m'])} mm, dip "
           f"{axes_mm(together['dip_mean_error_m'])} mm")
+    truth = together.get("truth")
+    if truth:
+        worst = truth["takeoff_max_error_m"]
+        print(f"against the truth: take-off max |e| {'-' if worst is None else f'{worst:.3f}'} "
+              f"m; mean |e| x / y / z: hold {axes_mm(truth['hold_mean_error_m'])} mm, "
+              f"autopilot estimate {axes_mm(truth['estimate_mean_error_m'])} mm")
     print(f"{good}/{len(runs)} runs engaged, landed and disarmed; results in "
           f"{out}/summary.json, figures in {out}/figures, logs and bags in {out}/run_*/")
     return 0 if good == len(runs) else 1
@@ -361,6 +368,12 @@ def build_parser() -> argparse.ArgumentParser:
                       help="asmc (default): the cascaded ASMC through attitude targets; "
                            "autopilot: the autopilot's own position controller on the same "
                            "plan (the baseline)")
+    sitl.add_argument("--mocap", choices=("off", "truth"), default="off",
+                      help="off (default): GPS on, the controller flies on the autopilot's "
+                           "estimate; truth: GPS off, a simulated Vicon (the simulator's ground "
+                           "truth at 100 Hz, 0.3 mm noise, 5 ms latency) forwarded to the "
+                           "autopilot's EKF as its only position source and flown on by the "
+                           "controller; metrics also against the noiseless truth")
     sitl.set_defaults(func=cmd_sitl)
 
     from .bag.recover import add_bag_recover_parser

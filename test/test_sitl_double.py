@@ -37,7 +37,8 @@ SHORT_PLAN = """controller:
 
 
 def _double(port: int) -> SitlAutopilot:
-    def command(_binary: Path, _workdir: Path) -> tuple[list[str], dict[str, str]]:
+    def command(_binary: Path, _workdir: Path, _params: Path | None
+                ) -> tuple[list[str], dict[str, str]]:
         return ([sys.executable, "-m", "adaptive_smc.nodes.plant", "--ros-args",
                  "--params-file", str(DATA / "double_on_the_ground_px4.yaml"),
                  "-p", f"mavlink.url:=udpout:127.0.0.1:{port}"], {})

@@ -13,7 +13,12 @@ climb_s]``, then the trajectory's own phases
 * ``dip_mean_error_m`` — mean |e| per axis over the dip (the paper's error 1-norm).
 
 The error is against the autopilot's own estimate (``vehicle/odom``), the only position a SITL
-or real vehicle without motion capture has.
+or real vehicle without motion capture has — or, flown on the simulated Vicon
+(``adaptive-smc sitl --mocap truth``), against the simulator's noiseless truth
+(``vicon/truth``, stamped like the ``odom`` sample the controller answered):
+:func:`truth_metrics` gives the same phase numbers against the truth, the autopilot's
+estimate against the truth and the EKF's own fusion report (``vicon/estimator``,
+:mod:`adaptive_smc.live.estimator_status`).
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ..bag.paths import resolve_bag
 from ..flight_record import FlightRecord
 from ..params.nodes import CONTROLLER_SCHEMA
 from ..params.schema import flatten_mapping
@@ -98,6 +104,116 @@ def phase_metrics(record: FlightRecord, plan: SitlPlan,
     return out
 
 
+TRUTH_TOPIC = "/vicon/truth"
+ESTIMATE_TOPIC = "/vehicle/odom"
+ESTIMATOR_TOPIC = "/vicon/estimator"
+MAX_TRUTH_GAP_NS = 50_000_000
+"""An estimate sample is compared only where the truth has samples this close around it."""
+
+
+def _odometry_positions(reader, topic: str) -> tuple[np.ndarray, np.ndarray]:
+    """Header stamps [ns] and positions (world ENU) [m] of a nav_msgs/Odometry topic."""
+    conns = [c for c in reader.connections if c.topic == topic]
+    stamps, positions = [], []
+    for connection, _, raw in reader.messages(connections=conns):
+        msg = reader.deserialize(raw, connection.msgtype)
+        stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+        p = msg.pose.pose.position
+        positions.append((p.x, p.y, p.z))
+    order = np.argsort(np.asarray(stamps, dtype=np.int64), kind="stable")
+    return (np.asarray(stamps, dtype=np.int64)[order],
+            np.asarray(positions, dtype=float).reshape(-1, 3)[order])
+
+
+def _statuses(reader, topic: str) -> list[tuple[int, str, dict[str, str]]]:
+    """(log time [ns], message, key/values) of a DiagnosticStatus topic."""
+    conns = [c for c in reader.connections if c.topic == topic]
+    out = []
+    for connection, t_ns, raw in reader.messages(connections=conns):
+        msg = reader.deserialize(raw, connection.msgtype)
+        out.append((t_ns, msg.message, {kv.key: kv.value for kv in msg.values}))
+    return out
+
+
+def _estimator_summary(statuses: list[tuple[int, str, dict[str, str]]], start_ns: int,
+                       end_ns: int) -> dict[str, Any]:
+    """Fraction of the EKF's status reports in the window that say it fuses the mocap, its
+    position test ratios (mean, max) and the EKF's text messages of the whole run."""
+    reports = [v for t, _, v in statuses if "fusing_vision" in v and start_ns <= t <= end_ns]
+    out: dict[str, Any] = {"reports": len(reports),
+                           "texts": list(dict.fromkeys(m for _, m, _ in statuses if m))[:20]}
+    out["fusing_vision_fraction"] = (sum(v["fusing_vision"] == "True" for v in reports)
+                                     / len(reports)) if reports else None
+    for key in ("pos_horiz_ratio", "pos_vert_ratio", "yaw_ratio"):
+        values = np.array([float(v[key]) for v in reports]) if reports else np.array([])
+        out[key] = ({"mean": float(values.mean()), "max": float(values.max())}
+                    if values.size else None)
+    return out
+
+
+def truth_at(stamps_ns: np.ndarray, truth_ns: np.ndarray, truth_m: np.ndarray) -> np.ndarray:
+    """The truth linearly interpolated at ``stamps_ns``; NaN where the truth has a gap
+    (> :data:`MAX_TRUTH_GAP_NS`) or no samples around."""
+    out = np.full((len(stamps_ns), 3), np.nan)
+    if truth_ns.size < 2:
+        return out
+    right = np.searchsorted(truth_ns, stamps_ns)
+    ok = (right > 0) & (right < truth_ns.size)
+    gap = np.zeros(len(stamps_ns), dtype=np.int64)
+    gap[ok] = truth_ns[right[ok]] - truth_ns[right[ok] - 1]
+    ok &= gap <= MAX_TRUTH_GAP_NS
+    for axis in range(3):
+        out[ok, axis] = np.interp(stamps_ns[ok], truth_ns, truth_m[:, axis])
+    return out
+
+
+def truth_metrics(bag: Path, record: FlightRecord, plan: SitlPlan) -> dict[str, Any]:
+    """A ``--mocap truth`` flight against the simulator's truth (module docstring):
+
+    * ``takeoff_max_error_m``, ``hold_mean_error_m``, ``dip_mean_error_m`` — as
+      :func:`phase_metrics`, with the truth in place of the controller's (noisy) ``odom``;
+    * ``estimate_mean_error_m`` / ``estimate_hold_mean_error_m`` — mean |p̂ − p| per axis of
+      the autopilot's estimate (``vehicle/odom``, at its receipt stamps) against the truth,
+      from the hand-over to the landing start / over the hold;
+    * ``estimator`` — :func:`_estimator_summary` over the same window.
+    """
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([resolve_bag(bag)]) as reader:
+        truth_ns, truth_m = _odometry_positions(reader, TRUTH_TOPIC)
+        est_ns, est_m = _odometry_positions(reader, ESTIMATE_TOPIC)
+        statuses = _statuses(reader, ESTIMATOR_TOPIC)
+    row = np.minimum(np.searchsorted(truth_ns, record.stamp_ns), max(truth_ns.size - 1, 0))
+    aligned = np.full((record.stamp_ns.size, 3), np.nan)
+    if truth_ns.size:
+        hit = truth_ns[row] == record.stamp_ns
+        aligned[hit] = truth_m[row[hit]]
+    against_truth = replace(record, series=dict(record.series, position_m=aligned))
+    out: dict[str, Any] = phase_metrics(against_truth, plan)
+    reference = record.series.get("reference_position_m")
+    engaged = np.flatnonzero(~np.isnan(reference).any(axis=1)) if reference is not None \
+        else np.array([], dtype=int)
+    if engaged.size == 0:
+        return {**out, "estimate_mean_error_m": None, "estimate_hold_mean_error_m": None,
+                "estimator": _estimator_summary(statuses, 0, 0)}
+    start_ns = int(record.stamp_ns[engaged[0]])
+    end_ns = start_ns + int((plan.takeoff_s + plan.mission_s) * 1e9)
+    e = est_m - truth_at(est_ns, truth_ns, truth_m)
+    valid = ~np.isnan(e).any(axis=1)
+    t = (est_ns - start_ns) * 1e-9
+    window = valid & (t >= 0.0) & (t <= plan.takeoff_s + plan.mission_s)
+    out["estimate_mean_error_m"] = _mean_abs(e[window])
+    hold = plan.phases.get("hold")
+    if hold is not None:
+        in_hold = valid & (t >= hold[0] + plan.takeoff_s + SETTLE_S) & (t <= hold[1]
+                                                                         + plan.takeoff_s)
+        out["estimate_hold_mean_error_m"] = _mean_abs(e[in_hold])
+    else:
+        out["estimate_hold_mean_error_m"] = None
+    out["estimator"] = _estimator_summary(statuses, start_ns, end_ns)
+    return out
+
+
 def mission_only(record: FlightRecord, plan: SitlPlan) -> FlightRecord:
     """A copy of ``record`` whose reference is kept only from the hand-over to the start of the
     landing, so the ``fly``-schema error norms cover the flown plan: in the landing the
@@ -125,15 +241,30 @@ def mean_over_runs(runs: Sequence[Mapping[str, Any]], key: str) -> dict[str, flo
 
 def across_runs(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """The runs together: how many engaged / landed / disarmed, the worst take-off and the
-    mean hold and dip errors per axis (``summary.json`` → ``sitl.all``)."""
+    mean hold and dip errors per axis (``summary.json`` → ``sitl.all``); with ``--mocap
+    truth`` also ``truth``: the same against the truth, the estimate's mean error and the
+    smallest fraction of a flight the EKF fused the mocap."""
     takeoff = [r["takeoff_max_error_m"] for r in runs if r.get("takeoff_max_error_m") is not None]
+    truths = [r["truth"] for r in runs if r.get("truth")]
+    against_truth = {}
+    if truths:
+        worst = [t["takeoff_max_error_m"] for t in truths if t.get("takeoff_max_error_m")
+                 is not None]
+        fused = [t["estimator"]["fusing_vision_fraction"] for t in truths
+                 if t["estimator"].get("fusing_vision_fraction") is not None]
+        against_truth = {"truth": {
+            "takeoff_max_error_m": max(worst) if worst else None,
+            **{key: mean_over_runs(truths, key) for key in (
+                "hold_mean_error_m", "dip_mean_error_m", "estimate_mean_error_m",
+                "estimate_hold_mean_error_m")},
+            "fusing_vision_fraction_min": min(fused) if fused else None}}
     return {"runs": len(runs),
             **{key: sum(1 for r in runs if r.get(key)) for key in ("engaged", "landed",
                                                                   "disarmed")},
             "left_running": sum(1 for r in runs if r.get("left_running")),
             "takeoff_max_error_m": max(takeoff) if takeoff else None,
             "hold_mean_error_m": mean_over_runs(runs, "hold_mean_error_m"),
-            "dip_mean_error_m": mean_over_runs(runs, "dip_mean_error_m")}
+            "dip_mean_error_m": mean_over_runs(runs, "dip_mean_error_m"), **against_truth}
 
 
 def axes_mm(values: Mapping[str, float] | None) -> str:

@@ -17,6 +17,16 @@ The autopilots (:data:`AUTOPILOTS`): ArduCopter SITL (``arducopter`` with its bu
 model; serves MAVLink on TCP 127.0.0.1:5760 and boots only when the first client connects) and
 PX4 SITL with the SIH simulator (``px4``, airframe 10040; its offboard link sends to UDP
 127.0.0.1:14540). Building them: docs/mavlink.md, "Real SITL".
+
+``mocap = truth`` flies as the paper did, on motion capture: the autopilot boots with GPS off
+and its EKF on external vision only (``config/mavlink/sitl_<autopilot>_mocap.parm`` /
+``.params``), a ``vicon`` process (:mod:`.vicon_node`) turns the simulator's ground truth into
+``odom`` with Vicon-like noise and latency, the bridge forwards that ``odom`` to the EKF
+(``config/mavlink/sitl_<autopilot>_mocap.yaml``) and the controller flies on it; the bag also
+holds the noiseless truth (``vicon/truth``) and the EKF's own status (``vicon/estimator``),
+from which :func:`~adaptive_smc.analysis.sitl_metrics.truth_metrics` measures the autopilot's
+estimate and the tracking against the truth. ``mocap = off`` (default): the GPS flight on the
+autopilot's own estimate.
 """
 
 from __future__ import annotations
@@ -37,6 +47,7 @@ from ..resources import config_dir
 from .fly import ros_environment
 
 CONTROLLERS = ("asmc", "autopilot")
+MOCAP = ("off", "truth")
 BOOT_TIMEOUT_S = 150.0
 """Cold boot to hand-over, at most (ArduCopter's EKF needs 10–40 s for a position) [s]."""
 LANDING_TIMEOUT_S = 60.0
@@ -53,6 +64,11 @@ SITL_TOPICS = {  # topic: message type (the recorder's table knows the flight to
     "cmd/position": "geometry_msgs/msg/PoseStamped",
     DIAGNOSTICS_TOPIC: "", INFO_TOPIC: "",
 }
+MOCAP_TOPICS = {  # recorded too with --mocap truth (the vicon process's topics)
+    "odom": "", "vicon/truth": "nav_msgs/msg/Odometry",
+    "vicon/estimator": "diagnostic_msgs/msg/DiagnosticStatus",
+    "vicon/state": "diagnostic_msgs/msg/DiagnosticStatus",
+}
 
 
 @dataclass(frozen=True)
@@ -63,13 +79,21 @@ class SitlAutopilot:
         name: ``ardupilot`` or ``px4``.
         bridge_url: the bridge's ``connection.url`` for this SITL.
         params_file: the shipped bridge + controller file (``config/mavlink/sitl_<name>.yaml``).
-        command: (binary, work dir) → (argv, extra environment).
+        command: (binary, work dir, autopilot parameter file or None) → (argv, extra
+            environment).
+        mocap_autopilot_params: the autopilot's own parameters for ``mocap = truth``
+            (``config/mavlink/``).
     """
 
     name: str
     bridge_url: str
     params_file: str
-    command: Callable[[Path, Path], tuple[list[str], dict[str, str]]]
+    command: Callable[[Path, Path, Path | None], tuple[list[str], dict[str, str]]]
+    mocap_autopilot_params: str = ""
+
+    def mocap_params_file(self) -> str:
+        """The bridge + controller overlay for ``mocap = truth``."""
+        return self.params_file.replace(".yaml", "_mocap.yaml")
 
 
 ARDUCOPTER_DEFAULTS = Path("Tools") / "autotest" / "default_params" / "copter.parm"
@@ -87,12 +111,20 @@ def ardupilot_defaults(binary: Path) -> Path | None:
     return None
 
 
-def _ardupilot_command(binary: Path, workdir: Path) -> tuple[list[str], dict[str, str]]:
+ARDUPILOT_HOME = (47.3977, 8.5456, 488.0)
+"""ArduCopter SITL's ``--home`` (ETH Zurich; latitude, longitude [deg], altitude [m AMSL]),
+also the EKF origin the ``vicon`` process sets with ``mocap = truth`` (no GPS)."""
+
+
+def _ardupilot_command(binary: Path, workdir: Path, params: Path | None
+                       ) -> tuple[list[str], dict[str, str]]:
     """ArduCopter SITL as ``sim_vehicle.py -v ArduCopter`` starts it: built-in quad model, real
-    time, the tree's copter defaults, loopback only, a fixed home (ETH Zurich, heading north)."""
-    return ([str(binary), "--model", "quad", "--speedup", "1", "--defaults",
-             str(ardupilot_defaults(binary)), "--sim-address=127.0.0.1", "-I0",
-             "--home", "47.3977,8.5456,488,0"], {})
+    time, the tree's copter defaults (then ``params``: ``--defaults`` takes a comma-separated
+    list, later files win), loopback only, a fixed home (ETH Zurich, heading north)."""
+    defaults = ",".join(str(p) for p in (ardupilot_defaults(binary), params) if p is not None)
+    return ([str(binary), "--model", "quad", "--speedup", "1", "--defaults", defaults,
+             "--sim-address=127.0.0.1", "-I0", "--home",
+             ",".join(f"{v:g}" for v in (*ARDUPILOT_HOME, 0))], {})
 
 
 def px4_etc_dir(binary: Path) -> Path | None:
@@ -104,18 +136,36 @@ def px4_etc_dir(binary: Path) -> Path | None:
     return None
 
 
-def _px4_command(binary: Path, workdir: Path) -> tuple[list[str], dict[str, str]]:
-    """PX4 SITL with the SIH simulator, quadrotor airframe 10040, daemon mode."""
+def px4_param_environment(params: Path) -> dict[str, str]:
+    """``PX4_PARAM_<NAME>`` = value for each ``NAME VALUE`` line of a PX4 parameter file
+    (``#`` starts a comment): PX4's etc/init.d-posix/rcS sets those after the airframe."""
+    env = {}
+    for line in params.read_text(encoding="utf-8").splitlines():
+        fields = line.split("#", 1)[0].split()
+        if not fields:
+            continue
+        if len(fields) != 2:
+            raise ValueError(f"{params}: expected 'NAME VALUE', got {line!r}")
+        env[f"PX4_PARAM_{fields[0]}"] = fields[1]
+    return env
+
+
+def _px4_command(binary: Path, workdir: Path, params: Path | None
+                 ) -> tuple[list[str], dict[str, str]]:
+    """PX4 SITL with the SIH simulator, quadrotor airframe 10040, daemon mode; ``params`` as
+    ``PX4_PARAM_*`` (:func:`px4_param_environment`)."""
     etc = px4_etc_dir(binary)
     return ([str(binary), "-d", "-w", str(workdir), str(etc)],
             {"PX4_SYS_AUTOSTART": "10040", "PX4_SIM_MODEL": "sihsim_quadx",
-             "PX4_SIMULATOR": "sihsim"})
+             "PX4_SIMULATOR": "sihsim",
+             **(px4_param_environment(params) if params is not None else {})})
 
 
 AUTOPILOTS: dict[str, SitlAutopilot] = {
     "ardupilot": SitlAutopilot("ardupilot", "tcp:127.0.0.1:5760", "sitl_ardupilot.yaml",
-                               _ardupilot_command),
-    "px4": SitlAutopilot("px4", "udpin:127.0.0.1:14540", "sitl_px4.yaml", _px4_command),
+                               _ardupilot_command, "sitl_ardupilot_mocap.parm"),
+    "px4": SitlAutopilot("px4", "udpin:127.0.0.1:14540", "sitl_px4.yaml", _px4_command,
+                         "sitl_px4_mocap.params"),
 }
 
 
@@ -265,33 +315,66 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
         rclpy.shutdown()
 
 
+def _vicon_origin_args(autopilot: str) -> list[str]:
+    """The EKF origin the ``vicon`` process sets (ArduPilot: its ``--home``; PX4 needs none)."""
+    if autopilot != "ardupilot":
+        return []
+    lat, lon, alt = ARDUPILOT_HOME
+    return ["-p", "ekf_origin.enabled:=true", "-p", f"ekf_origin.latitude_deg:={lat}",
+            "-p", f"ekf_origin.longitude_deg:={lon}", "-p", f"ekf_origin.altitude_m:={alt}"]
+
+
+def params_files(autopilot: SitlAutopilot, case: Path | None, mocap: str = "off") -> list[Path]:
+    """The bridge + controller params files of a run, in layering order: the shipped
+    ``sitl_<autopilot>.yaml``, its ``_mocap`` overlay with ``mocap = truth``, the case."""
+    mavlink = config_dir() / "mavlink"
+    files = [mavlink / autopilot.params_file]
+    if mocap == "truth":
+        files.append(mavlink / autopilot.mocap_params_file())
+    return [*files, *([case] if case is not None else [])]
+
+
 def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
                   case: Path | None, controller: str, mission_s: float,
-                  progress=None, fault=None, bridge_url: str | None = None) -> RunOutcome:
+                  progress=None, fault=None, bridge_url: str | None = None,
+                  mocap: str = "off", vicon_args: list[str] | None = None) -> RunOutcome:
     """One cold-boot run into ``run_dir`` (``sitl/`` work dir, ``logs/``, ``bag/``).
 
     ``fault`` is passed to :func:`_watch`; ``bridge_url`` replaces the autopilot's link URL
-    (a fault-injecting proxy in between)."""
+    (a fault-injecting proxy in between). ``mocap = truth`` (module docstring) adds the
+    ``vicon`` process, with ``vicon_args`` (``-p name:=value``: a dropout schedule) appended."""
+    if mocap not in MOCAP:
+        raise ValueError(f"--mocap: {mocap!r}; allowed: {', '.join(MOCAP)}")
     workdir, logs = run_dir / "sitl", run_dir / "logs"
     shutil.rmtree(run_dir, ignore_errors=True)  # a cold boot: nothing from an earlier run
     workdir.mkdir(parents=True)
     logs.mkdir()
     env = ros_environment(dict(os.environ, ROS_DOMAIN_ID=str(_domain_id(run_dir))))
-    argv, extra = autopilot.command(binary.resolve(), workdir)
-    params = ["--params-file", str(config_dir() / "mavlink" / autopilot.params_file)]
-    if case is not None:
-        params += ["--params-file", str(case)]
+    on_mocap = mocap == "truth"
+    autopilot_params = (config_dir() / "mavlink" / autopilot.mocap_autopilot_params
+                        if on_mocap else None)
+    argv, extra = autopilot.command(binary.resolve(), workdir, autopilot_params)
+    params = [arg for path in params_files(autopilot, case, mocap)
+              for arg in ("--params-file", str(path))]
     position = controller == "autopilot"
     bag = run_dir / "bag"
-    topics = "[" + ",".join(f"'{t}'" for t in SITL_TOPICS) + "]"
-    types = "[" + ",".join(f"'{t}'" for t in SITL_TOPICS.values()) + "]"
+    recorded = {**SITL_TOPICS, **(MOCAP_TOPICS if on_mocap else {})}
+    topics = "[" + ",".join(f"'{t}'" for t in recorded) + "]"
+    types = "[" + ",".join(f"'{t}'" for t in recorded.values()) + "]"
+    best_effort = "['vehicle/odom','odom']" if on_mocap else "['vehicle/odom']"
     processes = {"sitl": _start(argv, dict(env, **extra), workdir, logs / "sitl.log")}
     processes["recorder"] = _node("recorder", ["-p", f"output:={bag}", "-p", f"topics:={topics}",
                                                "-p", f"types:={types}",
-                                               "-p", "best_effort_topics:=['vehicle/odom']"],
+                                               "-p", f"best_effort_topics:={best_effort}"],
                                   env, run_dir, logs / "recorder.log")
+    if on_mocap:
+        processes["vicon"] = _start(
+            [sys.executable, "-m", "adaptive_smc.live.vicon_node", "--ros-args", "-p",
+             f"autopilot:={autopilot.name}", *_vicon_origin_args(autopilot.name),
+             *(vicon_args or [])], env, run_dir,
+            logs / "vicon.log")
     processes["controller"] = _node(
-        "controller", [*params, "-r", "odom:=vehicle/odom", "-p",
+        "controller", [*params, *([] if on_mocap else ["-r", "odom:=vehicle/odom"]), "-p",
                        f"output:={'position_setpoint' if position else 'attitude_thrust'}"],
         env, run_dir, logs / "controller.log")
     processes["mavlink_bridge"] = _node(
@@ -302,14 +385,14 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
                        "case": f"sitl_{autopilot.name}_{controller}", "formulation": "cascaded"
                        if not position else "", "seed": -1,
                        "meta": {"source": "adaptive-smc sitl", "autopilot": autopilot.name,
-                                "controller": controller}})
+                                "controller": controller, "mocap": mocap}})
     deadline = time.monotonic() + BOOT_TIMEOUT_S + mission_s + LANDING_TIMEOUT_S
     try:
         outcome = _watch(env, processes, deadline, info, logs, progress, fault)
     finally:
         left = []
-        for name in ("controller", "mavlink_bridge", "sitl", "recorder"):
-            if not stop_group(processes[name], signal.SIGINT):
+        for name in ("controller", "mavlink_bridge", "vicon", "sitl", "recorder"):
+            if name in processes and not stop_group(processes[name], signal.SIGINT):
                 left.append(name)
     outcome.left_running = left
     if left and not outcome.failure:
@@ -324,7 +407,7 @@ def _domain_id(run_dir: Path) -> int:
 
 
 def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, runs: int = 1,
-             controller: str = "asmc", progress=None, report=None) -> dict:
+             controller: str = "asmc", progress=None, report=None, mocap: str = "off") -> dict:
     """``runs`` cold-boot flights into ``out/run_NN/``; ``out/summary.json`` (written last)
     holds the ``fly`` schema over all bags (hand-over to landing start) plus ``"sitl"``
     (module docstring).
@@ -332,22 +415,29 @@ def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, 
     ``report(line)`` gets one line per run. Raises ValueError for a bad autopilot/controller.
     """
     from ..analysis.analyze import read_records, write_summary_json
-    from ..analysis.sitl_metrics import across_runs, mission_only, phase_metrics, plan_from_files
+    from ..analysis.sitl_metrics import (
+        across_runs,
+        mission_only,
+        phase_metrics,
+        plan_from_files,
+        truth_metrics,
+    )
     from ..analysis.summary import summarize
 
     if autopilot not in AUTOPILOTS:
         raise ValueError(f"--autopilot: {autopilot!r}; allowed: {', '.join(AUTOPILOTS)}")
     if controller not in CONTROLLERS:
         raise ValueError(f"--controller: {controller!r}; allowed: {', '.join(CONTROLLERS)}")
+    if mocap not in MOCAP:
+        raise ValueError(f"--mocap: {mocap!r}; allowed: {', '.join(MOCAP)}")
     spec = AUTOPILOTS[autopilot]
-    files = [config_dir() / "mavlink" / spec.params_file, *([case] if case else [])]
-    plan = plan_from_files(files)
+    plan = plan_from_files(params_files(spec, case, mocap))
     start = time.perf_counter()
     entries, bags = [], []
     for k in range(runs):
         run_dir = out / f"run_{k + 1:02d}"
         outcome = fly_sitl_once(spec, binary, run_dir, case, controller,
-                                plan.takeoff_s + plan.mission_s, progress)
+                                plan.takeoff_s + plan.mission_s, progress, mocap=mocap)
         entry: dict = {"run": k + 1, "engaged": outcome.engaged, "landed": outcome.landed,
                        "disarmed": outcome.disarmed, "failure": outcome.failure or None,
                        "engagement": outcome.engagement,
@@ -355,6 +445,8 @@ def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, 
         if outcome.bag is not None:
             record = read_records([outcome.bag], workers=1)[0]
             entry.update(phase_metrics(record, plan))
+            if mocap == "truth":
+                entry["truth"] = truth_metrics(outcome.bag, record, plan)
             bags.append(outcome.bag)
         entries.append(entry)
         if report is not None:
@@ -366,7 +458,7 @@ def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, 
         from ..analysis.figures import plot_all  # matplotlib only when needed
 
         plot_all(records, summary, out)
-    summary["sitl"] = {"autopilot": autopilot, "controller": controller,
+    summary["sitl"] = {"autopilot": autopilot, "controller": controller, "mocap": mocap,
                        "binary": str(binary), "runs": entries, "all": across_runs(entries),
                        "plan": {"spool_s": plan.spool_s, "climb_s": plan.climb_s,
                                 "mission_s": plan.mission_s,
@@ -385,6 +477,16 @@ def _run_line(entry: dict) -> str:
     from ..analysis.sitl_metrics import axes_mm
 
     takeoff = entry.get("takeoff_max_error_m")
-    return (f"{head} take-off max {('-' if takeoff is None else f'{takeoff:.3f}')} m, hold "
+    line = (f"{head} take-off max {('-' if takeoff is None else f'{takeoff:.3f}')} m, hold "
             f"x / y / z {axes_mm(entry.get('hold_mean_error_m'))} mm, dip "
             f"{axes_mm(entry.get('dip_mean_error_m'))} mm")
+    truth = entry.get("truth")
+    if truth:
+        takeoff = truth.get("takeoff_max_error_m")
+        fused = truth["estimator"].get("fusing_vision_fraction")
+        line += (f"; against the truth: take-off max "
+                 f"{('-' if takeoff is None else f'{takeoff:.3f}')} m, hold "
+                 f"{axes_mm(truth.get('hold_mean_error_m'))} mm, autopilot estimate "
+                 f"{axes_mm(truth.get('estimate_mean_error_m'))} mm, EKF fusing the mocap "
+                 f"{'-' if fused is None else f'{100 * fused:.0f} %'} of the flight")
+    return line
