@@ -1,8 +1,9 @@
 """An independent MAVLink endpoint for wire-level tests: plain pymavlink, none of our code.
 
 It plays a scripted autopilot on loopback: sends HEARTBEATs with a chosen identity, answers
-COMMAND_LONG with a chosen result, answers PARAM_REQUEST_READ / PARAM_SET from a dict, and
-records every message the bridge sends, with its arrival time.
+COMMAND_LONG with a chosen result, answers PARAM_REQUEST_READ / PARAM_SET from a dict and
+TIMESYNC requests with a chosen clock, and records every message the bridge sends, with its
+arrival time.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ class ScriptedAutopilot:
         self.params: dict[str, float] = {}
         self.received: dict[str, list] = defaultdict(list)
         self.heartbeats = True
+        self.timesync_clock_ns = None
+        """When set, TIMESYNC requests are answered with ``timesync_clock_ns()`` [ns]."""
         self.on_command = None
         """Called with each COMMAND_LONG before it is answered (a test's vehicle behaviour)."""
         self._lock = threading.Lock()
@@ -74,6 +77,8 @@ class ScriptedAutopilot:
                     self.on_command(msg)
                 if result is not None:  # None: never answer
                     self.send("command_ack", msg.command, result)
+            elif kind == "TIMESYNC" and msg.tc1 == 0 and self.timesync_clock_ns is not None:
+                self.send("timesync", self.timesync_clock_ns(), msg.ts1)
             elif kind == "PARAM_SET":
                 name = msg.param_id
                 self.params[name] = msg.param_value

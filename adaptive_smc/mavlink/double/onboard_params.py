@@ -15,13 +15,19 @@ ArduPilot (``ArduCopter/Parameters.cpp``, ``libraries/AC_WPNav/AC_WPNav.cpp``,
   in climb-rate mode (defaults 250 / 150);
 * ``DISARM_DELAY`` (INT16) [s] — armed on the ground (landed) this long → disarm; 0 = never
   (range 0–127);
-* ``MOT_THST_HOVER``, ``MOT_THST_EXPO``, ``MOT_SPIN_MIN``, ``MOT_SPIN_MAX`` — read-only here.
+* ``MOT_THST_HOVER``, ``MOT_THST_EXPO``, ``MOT_SPIN_MIN``, ``MOT_SPIN_MAX`` — read-only here;
+* ``VISO_DELAY_MS`` (INT16) [ms] — external-vision delay EKF3 subtracts from the jitter-corrected
+  sample time (``libraries/AP_VisualOdom/AP_VisualOdom.cpp``, default 10, range 0–250).
 
 PX4 (``src/modules/commander/commander_params.c``, ``mc_pos_control_params.c``,
 ``control_allocator`` module params): ``COM_OF_LOSS_T`` [s] — offboard proof-of-life timeout
 (range 0–60); ``COM_DISARM_PRFLT`` / ``COM_DISARM_LAND`` [s] — auto-disarm when no take-off
 followed the arming / after a landing; ≤ 0 = never (range −1–20); ``MPC_THR_HOVER``,
-``THR_MDL_FAC`` — read-only here.
+``THR_MDL_FAC`` — read-only here; EKF2 (``src/modules/ekf2/module.yaml``,
+``params_external_vision.yaml``): ``EKF2_EV_DELAY`` [ms] (default 0, range 0–300),
+``EKF2_DELAY_MAX`` [ms] (the fusion horizon, default 200) and ``EKF2_PREDICT_US`` [µs] (10000),
+which size the observation buffer (:mod:`.external_vision`). On PX4 these three need a reboot;
+the double applies them at once.
 
 **Read-only** entries describe the simulated propulsion (:func:`.params.thrust_model`), the
 double's truth: ``T(u) = T_max ((1 − k) u + k u²)`` with ``u`` the SET_ATTITUDE_TARGET thrust.
@@ -87,6 +93,7 @@ def _ardupilot(params: VehicleDoubleParams, hover_throttle: float) -> list[Onboa
         _fixed("MOT_THST_EXPO", params.thrust_model_factor),
         _fixed("MOT_SPIN_MIN", 0.0),
         _fixed("MOT_SPIN_MAX", 1.0),
+        OnboardParameter("VISO_DELAY_MS", 10.0, True, 0, 250, int_type=MAV_PARAM_TYPE_INT16),
     ]
 
 
@@ -97,6 +104,10 @@ def _px4(params: VehicleDoubleParams, hover_throttle: float) -> list[OnboardPara
         OnboardParameter("COM_DISARM_LAND", params.land_disarm_s, False, -1.0, 20.0),
         _fixed("MPC_THR_HOVER", hover_throttle),
         _fixed("THR_MDL_FAC", params.thrust_model_factor),
+        OnboardParameter("EKF2_EV_DELAY", 0.0, False, 0.0, 300.0),
+        OnboardParameter("EKF2_DELAY_MAX", 200.0, False, 0.0, 1000.0),
+        OnboardParameter("EKF2_PREDICT_US", 10000.0, True, 1000, 20000,
+                         int_type=MAV_PARAM_TYPE_INT32),
     ]
 
 

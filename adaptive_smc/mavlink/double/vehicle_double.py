@@ -29,8 +29,13 @@ Imitated behaviour (sources and what is not imitated: ``docs/vehicle-double.md``
   ``COM_DISARM_PRFLT`` before and ``COM_DISARM_LAND`` after a flight (PX4) → it disarms itself;
   EXTENDED_SYS_STATE carries the landed state;
 * PARAM_REQUEST_READ / PARAM_REQUEST_LIST / PARAM_SET (:mod:`.onboard_params`);
+* TIMESYNC answered in the boot clock; PX4's 10 Hz request stream (SET_MESSAGE_INTERVAL
+  changes it), ArduPilot's request every 10 s; mocap samples timed and kept as the real
+  estimators do — PX4 through its TIMESYNC offset once converged (else the receipt time), the
+  EKF2 buffer rejecting samples too old for the fusion horizon; ArduPilot through its jitter
+  correction (:mod:`.external_vision`);
 * SET_MESSAGE_INTERVAL; LOCAL_POSITION_NED and ODOMETRY only while the estimator has a
-  position source: mocap (ODOMETRY, VISION_POSITION_ESTIMATE or ATT_POS_MOCAP within the last
+  position source: fused mocap (ODOMETRY, VISION_POSITION_ESTIMATE or ATT_POS_MOCAP within the last
   :data:`POSITION_SOURCE_TIMEOUT_S`) or, with ``gps_position_delay_s``, GPS from that time after
   boot on.
 
@@ -70,6 +75,7 @@ from .boot import (
     BootAnnouncer,
     BootRules,
 )
+from .external_vision import AutopilotTimesync, ExternalVision
 from .flight import OnboardController
 from .landing import (
     ARDUPILOT_LAND_DETECTOR,
@@ -232,6 +238,8 @@ class SimulatedAutopilot:
         self.counters = SetpointCounters()
         self.mocap_ignored = 0
         """Mocap messages ignored because ArduPilot's EKF has no origin yet."""
+        self.timesync = AutopilotTimesync(profile.name, params.system_id)
+        self.vision = ExternalVision(profile.name, self.timesync, self.onboard)
         self._link = link
         self._vehicle = vehicle
         self._clock = clock
@@ -366,7 +374,7 @@ class SimulatedAutopilot:
                 "position_source": str(self._has_position(now)),
                 "setpoints_received": str(c.received), "setpoints_used": str(c.used),
                 "setpoints_dropped": str(c.dropped), "setpoints_rejected": str(c.rejected),
-                "mocap_ignored": str(self.mocap_ignored),
+                "mocap_ignored": str(self.mocap_ignored), **self.vision.status(),
                 "link_accepted": str(link.accepted), "link_bad_data": str(link.bad_data),
                 "link_signature_rejected": str(link.signature_rejected)}
 
@@ -411,6 +419,10 @@ class SimulatedAutopilot:
         if self.mode in self.rules.landing_modes:
             return FlightTarget.hold(self._yaw(), -self.rules.land_speed_mps)
         return self._hold()
+
+    def _boot_ns(self, now: float) -> int:
+        """The boot clock [ns] (TIMESYNC, mocap receipt times)."""
+        return int(self._uptime(now) * 1e9)
 
     def _time_boot_ms(self, now: float) -> int:
         return int(self._uptime(now) * 1000.0) & 0xFFFFFFFF
@@ -554,6 +566,9 @@ class SimulatedAutopilot:
             elif message_id == tm.ODOMETRY:
                 self._outbox.append(tm.odometry_message(mav, int(self._uptime(now) * 1e6),
                                                         self._state))
+        request = self.timesync.request_due(mav, now, self._boot_ns(now))
+        if request is not None:
+            self._outbox.append(request)
 
     def _heartbeat(self, mav):
         base = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MAV_MODE_FLAG_STABILIZE_ENABLED
@@ -582,7 +597,12 @@ class SimulatedAutopilot:
     def _handle(self, msg, now: float) -> None:
         kind = msg.get_type()
         if kind in MOCAP_MESSAGES:
-            self._mocap(now)
+            self._mocap(msg, now)
+            return
+        if kind == "TIMESYNC":  # no targets in pymavlink's TIMESYNC: answered to all
+            answer = self.timesync.on_message(self._link.mav, msg, self._boot_ns(now))
+            if answer is not None:
+                self._outbox.append(answer)
             return
         route = ROUTES.get(kind)
         if route is None:
@@ -600,7 +620,8 @@ class SimulatedAutopilot:
             result = self._request_mode(int(msg.param1), msg.param2, msg.param3, now)
             self._ack(msg, command, result)
         elif command == CMD_SET_MESSAGE_INTERVAL:
-            ok = self._schedule.set_interval(int(msg.param1), msg.param2)
+            ok = (self._schedule.set_interval(int(msg.param1), msg.param2)
+                  or self.timesync.set_interval(int(msg.param1), msg.param2))
             self._ack(msg, command, RESULT_ACCEPTED if ok else self.rules.interval_refused)
         else:
             self._ack(msg, command, RESULT_UNSUPPORTED)
@@ -692,11 +713,15 @@ class SimulatedAutopilot:
         else:
             self.counters.rejected += 1
 
-    def _mocap(self, now: float) -> None:
+    def _mocap(self, msg, now: float) -> None:
+        """A mocap sample: a position source only if the estimator fuses it
+        (:mod:`.external_vision`)."""
         if self.rules.mocap_needs_origin and self._origin is None:
             self.mocap_ignored += 1
             return
-        self._mocap_at_s = now
+        stamp_us = msg.usec if msg.get_type() == "VISION_POSITION_ESTIMATE" else msg.time_usec
+        if self.vision.on_sample(int(stamp_us), self._boot_ns(now) // 1000):
+            self._mocap_at_s = now
 
     def _set_origin(self, msg, _now: float) -> None:
         if self._origin is None:
