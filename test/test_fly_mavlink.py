@@ -9,9 +9,13 @@ stated margin is 15 % per axis on the error 1-norm (measured: 1–4 % on an idle
 
 A flight in which the plant could not hold real time is not a measurement of the MAVLink path:
 an odometry gap longer than the controller's ``odom_timeout_s`` puts the controller into its
-failsafe (seen once in CI: a 0.34 s stall of the plant right after engagement, y +18 %). Such a
-flight — detected from the bag's odometry stamps, independently of the tracking error — is flown
-once more, and the second flight must be valid; every assertion applies to the valid flight.
+failsafe (seen once in CI: a 0.34 s stall of the plant right after engagement, y +18 %), and a
+plant whose physics ticks fall behind the wall clock feeds the double's 500-Hz attitude loop
+late (seen on a loaded machine: late-tick fraction 0.67, z 1-norm 3–18x the direct run; the
+same flights at real-time priority: 0.02–0.11 and within 4 %/9 %). Such a flight — detected
+from the bag's odometry stamps and the plant's own ``late_tick_fraction`` in ``/diagnostics``,
+independently of the tracking error — is flown once more, and the second flight must be valid;
+every assertion applies to the valid flight.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adaptive_smc.bag import read_flight_bag
+from adaptive_smc.bag import read_diagnostics, read_flight_bag
 from adaptive_smc.core.metrics import tracking_error_1norm
 from adaptive_smc.params.case_file import load_case
 from adaptive_smc.sim.batch import simulate_batch
@@ -40,6 +44,8 @@ DURATION_S = 12.0
 MARGIN = 0.15
 ODOM_TIMEOUT_S = 0.1
 """The controller's default ``odom_timeout_s``: a longer odometry gap means the plant stalled."""
+LATE_TICKS_MAX = 0.25
+"""Largest fraction of late physics ticks of a real-time flight (module docstring)."""
 
 
 @pytest.fixture(scope="module")
@@ -55,33 +61,32 @@ def _fly(out: Path, autopilot: str, domain: int) -> subprocess.CompletedProcess:
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
 
 
-def _longest_odometry_gap_s(out: Path) -> float:
+def _not_real_time(out: Path) -> str | None:
+    """Why the flight in ``out`` was not flown in real time, or None: an odometry gap longer
+    than the controller's timeout, or too many late physics ticks (the plant's last report)."""
     stamps = read_flight_bag(out / "bag").stamp_ns
-    return float(np.diff(stamps).max()) * 1e-9 if len(stamps) > 1 else math.inf
+    gap_s = float(np.diff(stamps).max()) * 1e-9 if len(stamps) > 1 else math.inf
+    if gap_s > ODOM_TIMEOUT_S:
+        return f"the plant stalled {gap_s:.3f} s"
+    late = [float(values["late_tick_fraction"]) for _, _, name, _, values
+            in read_diagnostics(out / "bag") if name.endswith("plant")]
+    if not late or late[-1] > LATE_TICKS_MAX:
+        return f"late physics ticks {late[-1] if late else 'unreported'}"
+    return None
 
 
-# One re-run (pytest-rerunfailures): since the double holds the vehicle until the idle stream
-# lifts it (SITL-learned take-off rules), PX4's z 1-norm came out 1.30x the direct run in 1 of 6
-# idle-machine flights (5 others within the margin); a second failure still fails the test.
-@pytest.mark.flaky(reruns=1)
-@pytest.mark.parametrize("autopilot,domain_offset", [
-    pytest.param("px4", 140, marks=pytest.mark.xfail(
-        strict=False, reason="known regression, open: since the double learned SITL's take-off "
-        "rules (held until the idle stream lifts it) PX4's via-MAVLink z 1-norm is up to 1.30x "
-        "the direct run in clean-clone CI runs (margin 1.15x); passes on most runs here")),
-    ("ardupilot", 160)])
+@pytest.mark.parametrize("autopilot,domain_offset", [("px4", 140), ("ardupilot", 160)])
 def test_case3_over_mavlink_tracks_within_the_margin_of_the_direct_run(
         tmp_path: Path, direct_run, autopilot: str, domain_offset: int):
     for attempt in (1, 2):
         out = tmp_path / f"{autopilot}-{attempt}"
         result = _fly(out, autopilot, os.getpid() % 20 + domain_offset)
         assert result.returncode == 0, result.stderr[-3000:]
-        gap_s = _longest_odometry_gap_s(out)
-        if gap_s <= ODOM_TIMEOUT_S:
+        invalid = _not_real_time(out)
+        if invalid is None:
             break
-        warnings.warn(f"flight {attempt}: the plant stalled {gap_s:.3f} s (not real time)",
-                      stacklevel=1)
-    assert gap_s <= ODOM_TIMEOUT_S, f"the plant could not hold real time twice ({gap_s:.3f} s)"
+        warnings.warn(f"flight {attempt}: not real time ({invalid})", stacklevel=1)
+    assert invalid is None, f"the plant could not hold real time twice ({invalid})"
     logs = {p.stem: p.read_text() for p in (out / "logs").glob("*.log")}
     assert set(logs) == {"plant", "controller", "mavlink_bridge", "recorder"}
     assert not any("Traceback" in text for text in logs.values())

@@ -705,22 +705,24 @@ def test_parameter_table_covers_every_field_and_checks_cross_fields() -> None:
 
 
 @pytest.mark.ros
-@pytest.mark.xfail(strict=False, reason="known regression, open: in clean-clone full CI runs "
-                   "(not alone) no odometry within 10 s of arming since the double's SITL-learned "
-                   "take-off rules; passes standalone")
-def test_plant_node_in_mavlink_mode_holds_until_engaged_then_publishes_odometry(
+def test_plant_node_in_mavlink_mode_reports_the_standing_vehicle_then_flies_when_engaged(
         node_launcher, ros_client) -> None:
-    """The plant node with command.source mavlink: no odometry while the double is not
-    engaged; after arming in OFFBOARD the vehicle flies on the double's commands, odometry
-    flows and the diagnostics carry the double's state."""
+    """The plant node with command.source mavlink: while the double is not engaged the vehicle
+    is held and ``odom`` reports it standing at its initial pose (exactly, zero velocity), with
+    no true disturbance — so a controller can report ready before the hand-over; after arming
+    in OFFBOARD the vehicle flies on the double's commands, the true disturbance flows and the
+    diagnostics carry the double's state."""
     from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import AccelStamped
     from nav_msgs.msg import Odometry
     from ros_harness import CASE3, diagnostic_status, diagnostic_values, sensor_qos
 
     port = free_loopback_port()
     gcs = Endpoint(port)
+    start_z = load_case(CASE3).plant.initial_position_m[2]
     try:
         odom = ros_client.subscribe(Odometry, "odom", sensor_qos())
+        truth = ros_client.subscribe(AccelStamped, "plant/true_disturbance")
         diagnostics = ros_client.subscribe(DiagnosticArray, "/diagnostics")
         plant = node_launcher.start(
             "plant", "-p", "clock.mode:=wall", "-p", "command.source:=mavlink",
@@ -728,17 +730,23 @@ def test_plant_node_in_mavlink_mode_holds_until_engaged_then_publishes_odometry(
             "-p", "mavlink.ground_wait_s:=0.3", "-p", "mavlink.offboard_stream_s:=0.5",
             params_file=CASE3)
         gcs.wait("HEARTBEAT", 0.0, timeout_s=60.0)
+        standing = odom.wait_for(20, timeout_s=30.0)
+        for msg in standing:
+            p, v = msg.pose.pose.position, msg.twist.twist.linear
+            assert (p.x, p.y, p.z, v.x, v.y, v.z) == (0.0, 0.0, start_z, 0.0, 0.0, 0.0)
+        held = diagnostic_status(diagnostics.wait_for(
+            1, where=lambda m: diagnostic_status(m, "plant") is not None)[-1], "plant")
+        assert diagnostic_values(held)["held"] == "True"
+        assert len(truth) == 0, "a true disturbance while the vehicle is held"
         gcs.stream(1.0, level_q(math.pi / 2), HOVER_THROTTLE)   # NED yaw 90° = ENU yaw 0
-        assert len(odom) == 0, "odometry while the autopilot is not engaged"
         assert gcs.command(L.MAV_CMD_DO_SET_MODE, *PX4_OFFBOARD) == L.MAV_RESULT_ACCEPTED
         assert gcs.command(L.MAV_CMD_COMPONENT_ARM_DISARM, 1) == L.MAV_RESULT_ACCEPTED
         gcs.stream(1.5, level_q(math.pi / 2), HOVER_THROTTLE)
-        samples = odom.wait_for(20, timeout_s=10.0)
-        # released from the held start (z 0.25 m): open-loop hover throttle, so ground effect
-        # lifts it slowly; it flies (neither fell nor shot away) on the double's commands
-        start_z = load_case(CASE3).plant.initial_position_m[2]
-        assert abs(samples[0].pose.pose.position.z - start_z) < 0.05
-        assert 0.1 < samples[-1].pose.pose.position.z < 2.0
+        truth.wait_for(20, timeout_s=10.0)
+        # released from the held start: open-loop hover throttle, so ground effect lifts it
+        # slowly; it flies (neither fell nor shot away) on the double's commands
+        flying = odom.wait_for(1, start=len(odom), timeout_s=5.0)
+        assert start_z < flying[-1].pose.pose.position.z < 2.0
         start = len(diagnostics)
         gcs.stream(1.2, level_q(math.pi / 2), HOVER_THROTTLE)
         status = diagnostic_status(diagnostics.wait_for(

@@ -15,8 +15,10 @@ the ``mavlink_bridge``, carries the controller's commands to it — the chain pl
 controller → bridge → MAVLink → plant. ``config/mavlink/double_<autopilot>.yaml`` is layered
 over the case file for the plant and the bridge (the bridge engages by itself: PX4 stream →
 OFFBOARD → arm; ArduPilot GUID_OPTIONS → GUIDED_NOGPS → arm, retried until the simulated EKF
-is ready). The flight — and its duration — starts when the vehicle is engaged and odometry
-begins.
+is ready). The flight — and its duration — starts when the vehicle is engaged and flies: the
+held plant reports the standing vehicle on ``odom`` before, but publishes
+``plant/true_disturbance`` only for a flying vehicle, so the wall-clock duration counts from
+that topic's first sample (the same instant as the first odometry without MAVLink).
 
 After the flight the nodes are stopped with SIGINT (recorder last) and ``analyze`` reads the bag.
 """
@@ -94,7 +96,8 @@ def start_nodes(case: FlightCase, bag: Path, mode: str, seed: int, env: dict[str
                 logs: Path, formulation: str | None = None,
                 via_mavlink: str | None = None) -> FlightProcesses:
     """Start plant, controller and recorder with the case file as ``--params-file`` (and the
-    MAVLink bridge, with the vehicle-double overlay, when ``via_mavlink``)."""
+    MAVLink bridge when ``via_mavlink``, the vehicle-double overlay layered over the case for
+    plant, controller and bridge)."""
     if case.path is None:
         raise ValueError("fly: the case must come from a file (it is the nodes' params file)")
     params = ["--params-file", str(case.path)]
@@ -110,7 +113,7 @@ def start_nodes(case: FlightCase, bag: Path, mode: str, seed: int, env: dict[str
                   "-p", f"lockstep:={'true' if sim else 'false'}",
                   "-p", f"clock.real_time_factor:={0.0 if mode == 'fast' else 1.0}",
                   "-p", "start.odom_subscribers:=2"]  # controller and recorder
-    controller_args = [*params, *clock]
+    controller_args = [*params, *overlay, *clock]
     if formulation:
         controller_args += ["-p", f"formulation:={formulation}"]
     topics = "[" + ",".join(f"'{t}'" for t in FLIGHT_TOPICS) + "]"
@@ -163,13 +166,13 @@ def flight_info(case: FlightCase, seed: int, mode: str, formulation: str,
 def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
                     env: dict[str, str], sim: bool, progress=None) -> float:
     """Publish the flight info, follow ``/clock`` (or, on the wall clock, the time since the
-    first ``odom`` sample) until ``duration_s``.
+    first ``plant/true_disturbance`` sample: the vehicle flies) until ``duration_s``.
 
     Returns the flown (simulated) time [s]. Raises RuntimeError if a node dies early.
     """
     import rclpy
-    from nav_msgs.msg import Odometry
-    from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+    from geometry_msgs.msg import AccelStamped
+    from rclpy.qos import DurabilityPolicy, QoSProfile
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
 
@@ -183,9 +186,10 @@ def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
         node.create_subscription(Clock, "/clock",
                                  lambda m: sim_now.__setitem__(0, m.clock.sec
                                                                + m.clock.nanosec * 1e-9), 10)
-        first_odom: list[float] = []
-        node.create_subscription(Odometry, "odom", lambda _m: first_odom or first_odom.append(
-            time.monotonic()), qos_profile_sensor_data)
+        first_flying: list[float] = []
+        node.create_subscription(AccelStamped, "plant/true_disturbance",
+                                 lambda _m: first_flying or first_flying.append(time.monotonic()),
+                                 10)
         start = time.monotonic()
         next_info = start
         wall_limit = 3.0 * duration_s + 60.0
@@ -198,8 +202,8 @@ def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
                 next_info += 1.0
             if sim:
                 flown = sim_now[0]
-            elif first_odom:
-                flown = time.monotonic() - first_odom[0]
+            elif first_flying:
+                flown = time.monotonic() - first_flying[0]
             dead = [p for p in nodes.all() if p.poll() is not None]
             if dead:
                 raise RuntimeError("a node exited during the flight (see the logs)")

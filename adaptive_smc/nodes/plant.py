@@ -23,10 +23,13 @@ Rotor commands (``command.source``):
 * ``mavlink`` — from the MAVLink vehicle double (:mod:`adaptive_smc.mavlink.double.vehicle_double`,
   ``mavlink.*`` parameters, ``docs/vehicle-double.md``): a simulated PX4 or ArduCopter that a
   MAVLink bridge arms, switches to its offboard mode and flies with attitude targets. The
-  vehicle is held at its initial pose (state frozen, no odometry) until the double is engaged;
-  from then on the physics runs on the double's rotor commands and odometry flows, its stamps
-  on the wall clock (this mode requires ``clock.mode`` wall: the autopilot's timers are wall
-  time).
+  vehicle is held at its initial pose (state frozen, plant clock stopped) until the double is
+  engaged, and ``odom`` reports it standing there (:func:`~adaptive_smc.core.plant.sensors.
+  standing_odometry`, at the sensor rate, no ``plant/true_disturbance``) — as a mocap system
+  sees a vehicle before its flight, so the controller can report ready and the bridge can
+  engage; from then on the physics runs on the double's rotor commands and the sensor model's
+  odometry and the true disturbance flow. Stamps are on the wall clock (this mode requires
+  ``clock.mode`` wall: the autopilot's timers are wall time).
 
 Services: ``~/reset`` (std_srvs/Trigger) starts a new flight from the initial state with the
 next seed (mavlink: held again until the double is engaged).
@@ -47,7 +50,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
-from ..core.plant.sensors import DropoutSchedule
+from ..core.plant.sensors import DropoutSchedule, standing_odometry
 from ..core.plant.simulator import BatchPlant, PlantParams
 from ..core.vehicle import allocate
 from ..mavlink.double.params import VehicleDoubleParams
@@ -220,9 +223,11 @@ class PlantNode(Node):
                 if self._stepper is None:
                     self._sense(plant)
                     plant.step()
-                else:  # held (no odometry, clock stopped) until the double is engaged
+                else:
                     if self._stepper.released():
                         self._sense(plant)
+                    else:  # held, clock stopped, until the double is engaged
+                        self._report_standing(plant)
                     self._stepper.step(plant)
             self._ticks += 1
             if self._sim and self._rtf == 0.0:
@@ -254,6 +259,11 @@ class PlantNode(Node):
         if self._lockstep and published is not None:
             self._answered.wait_for(lambda s=published: self._last_cmd_stamp >= s,
                                     timeout=self._lockstep_timeout)
+
+    def _report_standing(self, plant: BatchPlant) -> None:
+        """While held: the standing vehicle's exact pose at the sensor rate (module docstring)."""
+        if self._ticks % self._per_sample == 0:
+            self._odom_pub.publish(odometry_msg(self._now_ns(), standing_odometry(plant.state)))
 
     def _publish_diagnostics(self) -> None:
         status = DiagnosticStatus(name="adaptive_smc: plant", hardware_id="simulation")

@@ -111,6 +111,16 @@ class ViconOdometry:
         return Odometry(position, q, velocity_body, omega)
 
 
+def standing_odometry(state: np.ndarray) -> Odometry:
+    """The exact pose of vehicles held still (B, 17): zero velocity and angular rate.
+
+    What a motion-capture system reports of a vehicle standing before its flight, without the
+    sensor model: the flight's noise sequence then starts with the flight itself, as in the
+    headless simulation. (The plant node publishes it while a MAVLink vehicle is held.)
+    """
+    zeros = np.zeros((state.shape[0], 3))
+    return Odometry(state[:, POS].copy(), state[:, QUAT].copy(), zeros, zeros.copy())
+
 
 class DropoutSchedule:
     """Which odometry samples are lost: a two-state (Gilbert–Elliott) burst-loss chain.
