@@ -12,11 +12,13 @@ flight from the recorded bag, read back with rosbags' own reader.
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
@@ -26,9 +28,9 @@ from pymavlink import mavutil
 from rosbags.highlevel import AnyReader
 
 from adaptive_smc.analysis.analyze import read_records
-from adaptive_smc.analysis.sitl_metrics import phase_metrics, plan_from_files
+from adaptive_smc.analysis.sitl_metrics import phase_metrics, plan_from_files, truth_metrics
 from adaptive_smc.live.fly import free_loopback_port
-from adaptive_smc.live.sitl import AUTOPILOTS, check_binary, fly_sitl_once
+from adaptive_smc.live.sitl import AUTOPILOTS, check_binary, fly_sitl_once, params_files
 from adaptive_smc.resources import config_dir
 
 pytestmark = [pytest.mark.sitl, pytest.mark.ros, pytest.mark.mavlink, pytest.mark.slow]
@@ -200,3 +202,126 @@ def test_link_cut_for_two_seconds_failsafe_reconnect_no_re_engagement(autopilot,
     assert heard, "the bridge did not come back on the link after the cut"
     assert link_after is not None
     assert outcome.left_running == []
+
+
+# --- on motion capture: GPS off, the EKF on the simulated Vicon only (--mocap truth) ---------
+
+MOCAP_ESTIMATE_LIMIT_M = 0.02
+"""Mean |p̂ − p| per axis of the autopilot's estimate against the truth (issue 13)."""
+MOCAP_HOLD_LIMIT_M = 0.015
+"""Mean |e| per axis in the hold against the truth (issue 13)."""
+DROPOUT_AT_MISSION_S = 8.0
+"""The mocap dropouts start this far into the mission (the hold) [s]."""
+
+
+def _fly_on_mocap(autopilot: str, run_dir: Path, case: Path, dropout_s: float = 0.0):
+    """One ``--mocap truth`` run; a dropout of ``dropout_s`` from ``DROPOUT_AT_MISSION_S``."""
+    binary = _binary(autopilot)
+    spec = AUTOPILOTS[autopilot]
+    plan = plan_from_files(params_files(spec, case, "truth"))
+    vicon = ["-p", f"dropout.after_mission_s:={DROPOUT_AT_MISSION_S}",
+             "-p", f"dropout.duration_s:={dropout_s}"] if dropout_s else []
+    outcome = fly_sitl_once(spec, binary, run_dir, case, "asmc",
+                            plan.takeoff_s + plan.mission_s, mocap="truth", vicon_args=vicon)
+    return outcome, plan
+
+
+def _stamps_and_z(bag: Path, topic: str) -> tuple[np.ndarray, np.ndarray]:
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        rows = [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.pose.pose.position.z)
+                for m in (reader.deserialize(raw, c.msgtype)
+                          for c, _, raw in reader.messages(connections=conns))]
+    data = np.array(sorted(rows), dtype=float).reshape(-1, 2)
+    return data[:, 0].astype(np.int64), data[:, 1]
+
+
+def _statuses(bag: Path, topic: str) -> list[tuple[int, dict[str, str]]]:
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [(t, {kv.key: kv.value for kv in reader.deserialize(raw, c.msgtype).values})
+                for c, t, raw in reader.messages(connections=conns)]
+
+
+def _nothing_lost(bag: Path) -> None:
+    """Every odom and truth sample the vicon process published (its last recorded count) is in
+    the bag, and each odom sample has its truth at the same stamp."""
+    counts = _bag_topics(bag)
+    last = [v for _, v in _statuses(bag, "/vicon/state")][-1]
+    assert counts["/odom"] >= int(last["published"]), (counts, last)
+    assert counts["/vicon/truth"] >= int(last["truth_published"]), (counts, last)
+    odom_ns, _ = _stamps_and_z(bag, "/odom")
+    truth_ns, _ = _stamps_and_z(bag, "/vicon/truth")
+    assert np.isin(odom_ns, truth_ns).all()
+
+
+def _dropout_window_ns(bag: Path) -> tuple[int, int]:
+    """The longest gap between consecutive odom stamps during the flight [ns]."""
+    odom_ns, _ = _stamps_and_z(bag, "/odom")
+    k = int(np.argmax(np.diff(odom_ns)))
+    return int(odom_ns[k]), int(odom_ns[k + 1])
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_on_mocap_gps_off_the_ekf_fuses_the_vicon_and_the_vehicle_tracks_the_truth(
+        autopilot, tmp_path, short_case):
+    outcome, plan = _fly_on_mocap(autopilot, tmp_path / "run", short_case)
+    assert not outcome.failure, outcome.failure
+    assert outcome.engaged and outcome.landed and outcome.disarmed
+    assert outcome.left_running == []
+    _nothing_lost(outcome.bag)
+    record = read_records([outcome.bag], workers=1)[0]
+    truth = truth_metrics(outcome.bag, record, plan)
+    estimator = truth["estimator"]
+    print(f"{autopilot} on mocap: {json.dumps(truth, indent=1)}")  # the innovations, reported
+    assert estimator["reports"] > 5 * (plan.takeoff_s + plan.mission_s), estimator
+    assert estimator["fusing_vision_fraction"] >= 0.99, estimator
+    for key in ("pos_horiz_ratio", "pos_vert_ratio"):
+        assert estimator[key]["mean"] < 0.5, estimator  # innovations accepted (ratio < 1)
+    assert max(truth["estimate_mean_error_m"].values()) <= MOCAP_ESTIMATE_LIMIT_M, truth
+    assert max(truth["hold_mean_error_m"].values()) <= MOCAP_HOLD_LIMIT_M, truth
+    assert truth["takeoff_max_error_m"] <= 0.15, truth
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_half_second_mocap_dropout_the_ekf_predicts_then_fuses_again(autopilot, tmp_path,
+                                                                     short_case):
+    outcome, _ = _fly_on_mocap(autopilot, tmp_path / "run", short_case, dropout_s=0.5)
+    assert not outcome.failure, outcome.failure
+    assert outcome.engaged and outcome.landed and outcome.disarmed
+    assert outcome.left_running == []
+    _nothing_lost(outcome.bag)
+    start, end = _dropout_window_ns(outcome.bag)
+    assert 0.45e9 <= end - start <= 0.7e9
+    truth_ns, truth_z = _stamps_and_z(outcome.bag, "/vicon/truth")
+    before = truth_z[(truth_ns > start - 1e9) & (truth_ns <= start)].mean()
+    around = (truth_ns > start) & (truth_ns < end + 3e9)
+    assert np.abs(truth_z[around] - before).max() < 0.1  # kept up: the hold went on
+    est_ns, est_z = _stamps_and_z(outcome.bag, "/vehicle/odom")
+    after = (est_ns > end + 3e9) & (est_ns < end + 10e9)
+    assert np.abs(est_z[after] - np.interp(est_ns[after], truth_ns, truth_z)).mean() \
+        < MOCAP_ESTIMATE_LIMIT_M
+    reports = _statuses(outcome.bag, "/vicon/estimator")
+    fused_after = [v["fusing_vision"] == "True" for t, v in reports
+                   if "fusing_vision" in v and end + 2e9 < t < end + 10e9]
+    assert fused_after and all(fused_after), reports[-5:]
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_two_second_mocap_dropout_the_autopilot_failsafe_acts(autopilot, tmp_path, short_case):
+    outcome, _ = _fly_on_mocap(autopilot, tmp_path / "run", short_case, dropout_s=2.0)
+    assert outcome.engaged
+    assert outcome.left_running == []
+    _nothing_lost(outcome.bag)
+    start, end = _dropout_window_ns(outcome.bag)
+    assert 1.9e9 <= end - start <= 2.3e9
+    reports = _statuses(outcome.bag, "/vicon/estimator")
+    lost = [v for t, v in reports if "fusing_vision" in v and start < t < end + 0.5e9
+            and v["fusing_vision"] == "False"]
+    assert lost, "the EKF never reported losing the mocap"
+    states = _statuses(outcome.bag, "/vehicle/state")
+    modes_after = {v.get("mode") for t, v in states if t > start}
+    assert outcome.engagement != "engaged" or modes_after - {"OFFBOARD", "GUIDED_NOGPS"}, \
+        (outcome.engagement, modes_after)  # the autopilot took over: its own mode
+    truth_ns, truth_z = _stamps_and_z(outcome.bag, "/vicon/truth")
+    assert truth_z[truth_ns > start].min() > -0.1  # never below the ground it stood on

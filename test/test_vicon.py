@@ -167,3 +167,67 @@ def test_truth_is_interpolated_and_not_across_a_gap():
     out = truth_at(np.array([5_000_000, 100_000_000, 300_000_000]), truth_ns, truth_m)
     assert out[0] == pytest.approx([0.5, 0, 0])
     assert np.isnan(out[1]).all() and np.isnan(out[2]).all()
+
+
+class _Recorder:
+    """A pymavlink connection stand-in that keeps the COMMAND_LONGs sent."""
+
+    def __init__(self) -> None:
+        self.commands: list[tuple] = []
+        self.mav = self
+
+    def command_long_send(self, *args) -> None:
+        self.commands.append(args)
+
+
+def test_streams_are_requested_again_while_they_arrive_below_the_rate():
+    pytest.importorskip("rclpy")
+    from types import SimpleNamespace
+
+    from adaptive_smc.live.vicon_node import MAV_CMD_SET_MESSAGE_INTERVAL, ViconNode
+
+    node = SimpleNamespace(autopilot="px4", truth_rate_hz=100.0, estimator_rate_hz=10.0)
+    conn = _Recorder()
+    # PX4's display link already streams the truth at 25 Hz: still too slow, asked again
+    ViconNode._request_streams(node, conn, {"HIL_STATE_QUATERNION": 25,
+                                            "ESTIMATOR_STATUS": 10}, 1.0)
+    assert [(c[2], c[4], c[5]) for c in conn.commands] == [
+        (MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_HIL_STATE_QUATERNION, 10000.0)]
+    conn.commands.clear()
+    ViconNode._request_streams(node, conn, {"HIL_STATE_QUATERNION": 99,
+                                            "ESTIMATOR_STATUS": 10}, 1.0)
+    assert conn.commands == []
+
+
+def test_px4_actuator_stream_is_switched_off_while_it_is_heard():
+    pytest.importorskip("rclpy")
+    from types import SimpleNamespace
+
+    from adaptive_smc.live.vicon_node import ViconNode
+
+    node = SimpleNamespace(autopilot="px4", truth_rate_hz=100.0, estimator_rate_hz=10.0)
+    conn = _Recorder()
+    ViconNode._request_streams(node, conn, {"HIL_STATE_QUATERNION": 100, "ESTIMATOR_STATUS": 10,
+                                            "HIL_ACTUATOR_CONTROLS": 200}, 1.0)
+    assert [(c[4], c[5]) for c in conn.commands] == [
+        (mav.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS, -1)]
+
+
+class _Queue:
+    """A connection stand-in whose recv_match hands out queued messages."""
+
+    def __init__(self, messages: list) -> None:
+        self.messages = list(messages)
+
+    def recv_match(self, type=None, blocking=False, timeout=None):
+        return self.messages.pop(0) if self.messages else None
+
+
+def test_a_backlog_is_read_in_one_go_for_the_caller_to_keep_the_newest_truth():
+    pytest.importorskip("rclpy")
+    from adaptive_smc.live.vicon_node import ViconNode
+
+    backlog = [_sim_state(473977000 + k, 85456000, 488.0) for k in range(5)]
+    got = ViconNode._pending(_Queue(backlog), ["SIM_STATE"])
+    assert [m.lat_int for m in got] == [473977000 + k for k in range(5)]
+    assert ViconNode._pending(_Queue([]), ["SIM_STATE"]) == []

@@ -15,8 +15,9 @@ publishes, ``rate_hz`` times a second (:mod:`.vicon` for the model):
   during a dropout (the metrics' reference);
 * ``vicon/estimator`` (diagnostic_msgs/DiagnosticStatus) — every EKF status message the
   autopilot sends on this link, as key/values (flags, ``fusing_vision``, test ratios);
-* ``vicon/state`` (DiagnosticStatus, 2 Hz) — truth samples received, odometry published,
-  samples withheld, whether a dropout is on, whether the EKF origin is set.
+* ``vicon/state`` (DiagnosticStatus, 2 Hz) — truth samples received (``truth``), published
+  (``truth_published``), odometry published (``published``), samples withheld, whether a
+  dropout is on, whether the EKF origin is set.
 
 With ``ekf_origin.enabled`` (ArduPilot: without GPS EKF3 has no origin, and ArduCopter's LAND
 then panics on an invalid home) it sends SET_GPS_GLOBAL_ORIGIN (``ekf_origin.latitude_deg``,
@@ -61,6 +62,11 @@ from .vicon import Dropout, Measurement, ViconModel, exact, measure
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
 MAV_CMD_REQUEST_MESSAGE = 512
 DEFAULT_URLS = {"ardupilot": "tcp:127.0.0.1:5762", "px4": "udpin:127.0.0.1:19410"}
+UNWANTED = {"px4": ("HIL_ACTUATOR_CONTROLS",)}
+"""Streams of the SITL's link switched off (interval −1) while heard: PX4's display link sends
+HIL_ACTUATOR_CONTROLS at 200 Hz (etc/init.d-posix/px4-rc.mavlink), parsing load for nothing."""
+REQUEST_PERIOD_S = 1.0
+"""Heartbeat, stream check and (until set) EKF origin, this often [s]."""
 HISTORY = 64
 """Truth samples kept to look up the one before a capture time (≥ 0.3 s at 200 Hz)."""
 MAX_TRUTH_AGE_S = 0.1
@@ -118,7 +124,8 @@ class ViconNode(Node):
         self._origin: GeodeticOrigin | None = None
         self._lock = threading.Lock()
         self._controller = {"phase": "", "mission_t_s": "0"}
-        self.counts = {"truth": 0, "published": 0, "withheld": 0, "estimator": 0}
+        self.counts = {"truth": 0, "truth_published": 0, "published": 0, "withheld": 0,
+                       "estimator": 0}
         self._odom_pub = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
         self._truth_pub = self.create_publisher(Odometry, "vicon/truth", 50)
         self._estimator_pub = self.create_publisher(DiagnosticStatus, "vicon/estimator", 50)
@@ -148,14 +155,21 @@ class ViconNode(Node):
                 time.sleep(1.0)  # ArduCopter opens SERIAL1 only once it booted
         return None
 
-    def _request_streams(self, conn, seen: dict[str, float]) -> None:
-        """SET_MESSAGE_INTERVAL for truth and estimator status, while they do not flow."""
+    def _request_streams(self, conn, heard: dict[str, int], period_s: float) -> None:
+        """SET_MESSAGE_INTERVAL for truth and estimator status while either arrives at less
+        than 80 % of its rate (``heard``: messages in the last ``period_s``). Repeated: a
+        request before the SITL's first packet has nowhere to go (``udpin``), and PX4 starts
+        the display link's truth at 25 Hz (src/modules/mavlink/mavlink_main.cpp)."""
         from pymavlink import mavutil
 
-        now = time.monotonic()
+        for name in UNWANTED.get(self.autopilot, ()):
+            if heard.get(name, 0):
+                conn.mav.command_long_send(1, 1, MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                                           getattr(mavutil.mavlink, f"MAVLINK_MSG_ID_{name}"),
+                                           -1, 0, 0, 0, 0, 0)
         for name, rate in ((TRUTH_MESSAGES[self.autopilot], self.truth_rate_hz),
                            (STATUS_MESSAGES[self.autopilot], self.estimator_rate_hz)):
-            if now - seen.get(name, -1e9) > 1.0:
+            if heard.get(name, 0) < 0.8 * rate * period_s:
                 msg_id = getattr(mavutil.mavlink, f"MAVLINK_MSG_ID_{name}")
                 conn.mav.command_long_send(1, 1, MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id,
                                            1e6 / rate, 0, 0, 0, 0, 0)
@@ -166,38 +180,53 @@ class ViconNode(Node):
             return
         truth_name = TRUTH_MESSAGES[self.autopilot]
         status_name = STATUS_MESSAGES[self.autopilot]
-        seen: dict[str, float] = {}
+        heard: dict[str, int] = {}
         next_request = 0.0
         while self._running:
             if time.monotonic() >= next_request:
                 conn.mav.heartbeat_send(6, 8, 0, 0, 0)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
-                self._request_streams(conn, seen)
+                self._request_streams(conn, heard, REQUEST_PERIOD_S)
+                heard = {}
                 if self.ekf_origin is not None and not self.origin_set:
                     self._send_origin(conn)
-                next_request = time.monotonic() + 1.0
+                next_request = time.monotonic() + REQUEST_PERIOD_S
             try:
-                msg = conn.recv_match(type=[truth_name, status_name, "STATUSTEXT",
-                                            "GPS_GLOBAL_ORIGIN"],
-                                      blocking=True, timeout=0.1)
+                messages = self._pending(conn, [truth_name, status_name, "STATUSTEXT",
+                                                "GPS_GLOBAL_ORIGIN",
+                                                *UNWANTED.get(self.autopilot, ())])
             except OSError:
                 conn = self._connect()
                 if conn is None:
                     return
                 continue
-            if msg is None:
-                continue
-            kind = msg.get_type()
-            seen[kind] = time.monotonic()
-            if kind == truth_name:
-                self._on_truth(msg)
-            elif kind == "GPS_GLOBAL_ORIGIN":
-                self.origin_set = True
-            elif kind == status_name:
-                self.counts["estimator"] += 1
-                self._estimator_pub.publish(status("estimator", estimator_values(msg)))
-            elif "EKF" in msg.text or "vision" in msg.text.lower():
-                self._estimator_pub.publish(status("estimator", {}, msg.text))
+            truths = [m for m in messages if m.get_type() == truth_name]
+            if truths:  # only the newest: after a stall the older ones are history
+                self._on_truth(truths[-1])
+            for msg in messages:
+                kind = msg.get_type()
+                heard[kind] = heard.get(kind, 0) + 1
+                if kind == "GPS_GLOBAL_ORIGIN":
+                    self.origin_set = True
+                elif kind == status_name:
+                    self.counts["estimator"] += 1
+                    self._estimator_pub.publish(status("estimator", estimator_values(msg)))
+                elif kind == "STATUSTEXT" and ("EKF" in msg.text
+                                               or "vision" in msg.text.lower()):
+                    self._estimator_pub.publish(status("estimator", {}, msg.text))
         conn.close()
+
+    @staticmethod
+    def _pending(conn, types: list[str]) -> list:
+        """The next message of ``types`` (waiting up to 0.1 s) and every one already queued
+        behind it: the caller keeps only the newest truth, so a stalled process catches up
+        instead of stamping old samples as new."""
+        first = conn.recv_match(type=types, blocking=True, timeout=0.1)
+        if first is None:
+            return []
+        out = [first]
+        while (msg := conn.recv_match(type=types, blocking=False)) is not None:
+            out.append(msg)
+        return out
 
     def _send_origin(self, conn) -> None:
         """SET_GPS_GLOBAL_ORIGIN and a request for GPS_GLOBAL_ORIGIN (module docstring)."""
@@ -240,6 +269,7 @@ class ViconNode(Node):
             return
         truth, position = found
         self._truth_pub.publish(odometry(stamp_ns, exact(truth, position)))
+        self.counts["truth_published"] += 1
         sample = measure(truth, position, self.model, self.rng)  # drawn even when withheld
         if self.dropout.active(time.monotonic(), self._controller.get("phase", ""),
                                float(self._controller.get("mission_t_s", "0") or 0.0)):
