@@ -229,3 +229,44 @@ def test_mixed_severity_statustext_does_not_deafen_the_node(bridge_and_vehicle,
         time.sleep(0.05)
     assert len(odom_log), "the bridge no longer hears the vehicle after the boot texts"
     assert node.alive()
+
+
+def test_timesync_in_diagnostics_and_vehicle_odom_stamped_from_the_autopilots_time(
+        node_launcher: NodeLauncher, ros_client: RosClient):
+    """The node answers in its ROS clock and, once converged, stamps ``vehicle/odom`` with the
+    vehicle's sample time mapped into ROS time (docs/timesync.md)."""
+    port = free_loopback_port()
+    node = node_launcher.start("mavlink_bridge", "-p", f"connection.url:=udpin:127.0.0.1:{port}",
+                               "-p", "timesync.rate_hz:=50.0",
+                               "-p", "timesync.convergence_samples:=30",
+                               "-p", "timesync.max_rtt_s:=0.02", params_file=None)
+    node.wait_for_output("mavlink_bridge: udpin")
+    boot_offset_ns = 1000 * 10**9 - time.time_ns()  # the vehicle's boot clock reads 1000 s
+    vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}", system=3, component=1)
+    vehicle.timesync_clock_ns = lambda: time.time_ns() + boot_offset_ns
+    diag = ros_client.subscribe(DiagnosticArray, "/diagnostics")
+    odom_log = ros_client.subscribe(Odometry, "vehicle/odom", sensor_qos())
+    try:
+        def values() -> dict[str, str]:
+            for msg in reversed(diag.messages()):
+                status = diagnostic_status(msg, "mavlink_bridge")
+                if status is not None:
+                    return diagnostic_values(status)
+            return {}
+
+        wait_until(lambda: values().get("timesync.converged") == "True", 15.0,
+                   "TIMESYNC converged in /diagnostics")
+        v = values()
+        assert abs(float(v["timesync.offset_s"]) + boot_offset_ns / 1e9) < 0.003
+        assert v["vehicle_odom.stamp"] == "autopilot time"
+        assert float(v["timesync.rtt_mean_ms"]) < 20.0 and int(v["timesync.accepted"]) >= 30
+        vehicle.send("attitude", 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        time.sleep(0.05)
+        sample_ns = time.time_ns() - 40_000_000  # 40 ms before it is sent
+        vehicle.send("local_position_ned", (sample_ns + boot_offset_ns) // 1_000_000,
+                     0.0, 0.0, -1.0, 0.0, 0.0, 0.0)
+        odom = odom_log.wait_for(1, timeout_s=5.0)[-1]
+        stamp_ns = odom.header.stamp.sec * 10**9 + odom.header.stamp.nanosec
+        assert abs(stamp_ns - sample_ns) < 4_000_000  # not the receipt time, 40 ms later
+    finally:
+        vehicle.close()

@@ -32,6 +32,7 @@ autopilot gave another requester on a shared link is not taken.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -65,14 +66,16 @@ class VehicleClock:
                              id_tag=id_tag)
         self.stamps = StampCounters()
         self._next_request_s = 0.0
+        self._lock = threading.Lock()  # receiving, streaming and status threads
 
     def on_message(self, msg, mav):
         """A TIMESYNC from the autopilot: our answer to a request (a message to send), or
         None after a reply was taken into the filter."""
         now_ns = self.clock_ns()
-        if msg.tc1 == 0:
-            return mav.timesync_encode(*self.sync.answer(msg.ts1, now_ns))
-        self.sync.on_reply(msg.tc1, msg.ts1, now_ns)
+        with self._lock:
+            if msg.tc1 == 0:
+                return mav.timesync_encode(*self.sync.answer(msg.ts1, now_ns))
+            self.sync.on_reply(msg.tc1, msg.ts1, now_ns)
         return None
 
     def request_due(self, mav, now_s: float):
@@ -80,12 +83,15 @@ class VehicleClock:
         if self.config.rate_hz <= 0.0 or now_s < self._next_request_s:
             return None
         self._next_request_s = max(self._next_request_s + 1.0 / self.config.rate_hz, now_s)
-        return mav.timesync_encode(*self.sync.request(self.clock_ns()))
+        with self._lock:
+            return mav.timesync_encode(*self.sync.request(self.clock_ns()))
 
     def stamp_ns(self, autopilot_us: int | None) -> int | None:
         """The autopilot's sample time [µs since its boot] on our clock [ns]; None (= use the
         receipt time) while not converged or without a sample time. Counted."""
-        local = None if autopilot_us is None else self.sync.to_local_ns(autopilot_us * 1000)
+        with self._lock:
+            local = (None if autopilot_us is None
+                     else self.sync.to_local_ns(autopilot_us * 1000))
         if local is None:
             self.stamps.receipt_time += 1
         else:
@@ -94,4 +100,5 @@ class VehicleClock:
 
     def status(self) -> TimesyncStatus:
         """The filter's snapshot."""
-        return self.sync.status()
+        with self._lock:
+            return self.sync.status()
