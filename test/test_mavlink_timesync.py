@@ -150,7 +150,7 @@ def test_px4_fuses_mocap_at_its_stamp_once_synced_and_rejects_samples_too_old():
         assert status["position_source"] == "False"
 
 
-def test_px4_ev_delay_and_too_fast_samples_follow_its_parameters():
+def test_px4_ev_delay_too_fast_and_too_new_samples_follow_its_buffer():
     with bridge_and_double("px4", timesync=TimesyncParams(rate_hz=0.0)) as (bridge, runner):
         mav = bridge.link.mav
         bridge.link.send(mav.command_long_encode(1, 1, CMD_SET_MESSAGE_INTERVAL, 0,
@@ -172,6 +172,10 @@ def test_px4_ev_delay_and_too_fast_samples_follow_its_parameters():
         time.sleep(0.2)
         status = ev(runner)
         assert int(status["ev_too_fast"]) - before == 5, status
+        fused = int(status["ev_fused"])
+        stream_mocap(bridge, 0.6, latency_s=-1.0)  # a sender clock 1 s ahead: never reached
+        status = ev(runner)
+        assert int(status["ev_too_new"]) >= 20 and int(status["ev_fused"]) == fused
 
 
 def test_ardupilot_answers_the_bridges_requests_and_corrects_jitter_without_timesync():

@@ -28,8 +28,9 @@ ATT_POS_MOCAP:
   (``src/lib/ringbuffer/TimestampedRingBuffer.hpp`` ``pop_first_older_than``): a sample older
   than the horizon by 100 ms on arrival is never fused (``too_old``). A sample stamped so far
   ahead of the horizon that the buffer has turned over before the horizon reaches it is lost
-  too (``too_new``; the double judges this on arrival from the buffer's span at the current
-  sample rate — a simplification of the ring's overwrite).
+  too (``too_new``; the double judges this on arrival from the buffer's span at the mean
+  arrival interval, at least the minimum observation interval — a simplification of the
+  ring's overwrite).
 * ArduPilot: the stamp goes through ``JitterCorrection`` (least lag, clamped to 500 ms;
   :class:`~adaptive_smc.mavlink.timesync.JitterCorrection`) whatever TIMESYNC did, then EKF3
   subtracts ``VISO_DELAY_MS`` and clamps the time to the oldest IMU sample
@@ -56,6 +57,8 @@ MIN_INTERVAL_S = 1.0 / 200.0
 """Fastest TIMESYNC stream the double serves (its telemetry's ``MAX_RATE_HZ``)."""
 RING_MATCH_WINDOW_S = 0.1
 """``pop_first_older_than``: the horizon may be at most this far past a sample [s]."""
+INTERVAL_SMOOTHING = 0.1
+"""Gain of the moving average of the samples' arrival interval (the buffer's span)."""
 
 
 class AutopilotTimesync:
@@ -142,6 +145,7 @@ class ExternalVision:
         self.counters = VisionCounters()
         self._newest_us: int | None = None
         self._last_receipt_us: int | None = None
+        self._interval_us: float | None = None
 
     def _buffer(self) -> tuple[int, float]:
         """PX4 ``initialise_interface``: observation buffer length and minimum interval [s]."""
@@ -156,8 +160,10 @@ class ExternalVision:
         (boot clock): whether it will be fused (counted by fate)."""
         c = self.counters
         c.received += 1
-        interval_us = (None if self._last_receipt_us is None
-                       else receipt_us - self._last_receipt_us)
+        if self._last_receipt_us is not None:
+            gap = receipt_us - self._last_receipt_us
+            self._interval_us = gap if self._interval_us is None else (
+                self._interval_us + INTERVAL_SMOOTHING * (gap - self._interval_us))
         self._last_receipt_us = receipt_us
         if not self.px4:
             corrected = self.jitter.correct_us(stamp_us, receipt_us)
@@ -180,7 +186,9 @@ class ExternalVision:
         if horizon_us - fusion_us >= RING_MATCH_WINDOW_S * 1e6:
             c.too_old += 1
             return False
-        if interval_us is not None and fusion_us - horizon_us > length * interval_us:
+        span_us = None if self._interval_us is None else length * max(
+            self._interval_us, min_interval_s * 1e6)
+        if span_us is not None and fusion_us - horizon_us > span_us:
             c.too_new += 1
             return False
         return self._fused(receipt_us, fusion_us)
