@@ -25,6 +25,7 @@ from adaptive_smc.bag import (
 )
 from adaptive_smc.bag.cdr import FixedLayout
 from adaptive_smc.bag.diagnostics import serialize_diagnostic
+from adaptive_smc.bag.rosbag2_writer import Rosbag2Writer
 from adaptive_smc.bag.topics import (
     DIAGNOSTICS_MSGTYPE,
     DIAGNOSTICS_TOPIC,
@@ -38,6 +39,9 @@ from adaptive_smc.bag.writer import topic_values
 from adaptive_smc.flight_record import SERIES_SHAPES, FlightRecord
 
 SPEC = {spec.topic: spec for spec in FLIGHT_TOPICS}
+SCENE_TOPICS = {"/tf": "tf2_msgs/msg/TFMessage",
+                "/scene/markers": "visualization_msgs/msg/MarkerArray",
+                "/scene/static": "visualization_msgs/msg/MarkerArray"}
 FAST = settings(max_examples=25, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture])
 
@@ -171,11 +175,16 @@ def test_layout_sizes_and_encapsulation():
 
 
 def test_layout_rejects_variable_size_types():
-    with pytest.raises(ValueError, match="no fixed size"):
+    with pytest.raises(ValueError, match="needs a fixed length"):
         FixedLayout(TYPESTORE, "geometry_msgs/msg/Polygon", {})
+    with pytest.raises(ValueError, match="only sequences of messages"):
+        FixedLayout(TYPESTORE, "std_msgs/msg/Float64MultiArray", {},
+                    {"layout.dim": 0, "data": 3})
+    with pytest.raises(ValueError, match="no string or sequence field"):
+        FixedLayout(TYPESTORE, "geometry_msgs/msg/Polygon", {}, {"points": 1, "pts": 2})
     with pytest.raises(ValueError, match="needs a fixed value"):
         FixedLayout(TYPESTORE, "std_msgs/msg/Header", {})
-    with pytest.raises(ValueError, match="no string field"):
+    with pytest.raises(ValueError, match="no string or sequence field"):
         FixedLayout(TYPESTORE, "geometry_msgs/msg/PointStamped",
                     {"header.frame_id": "a", "child_frame_id": "b"})
     with pytest.raises(ValueError, match="columns"):
@@ -214,7 +223,7 @@ def test_bag_is_standard_mcap_with_frames_and_stamps(tmp_path: Path):
         topics = {c.topic: c.msgtype for c in reader.connections}
         assert topics == {**{s.topic: s.msgtype for s in FLIGHT_TOPICS},
                           INFO_TOPIC: "std_msgs/msg/String",
-                          DIAGNOSTICS_TOPIC: DIAGNOSTICS_MSGTYPE}
+                          DIAGNOSTICS_TOPIC: DIAGNOSTICS_MSGTYPE, **SCENE_TOPICS}
         log_times, frames = [], {}
         for conn, log_time, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)
@@ -222,6 +231,8 @@ def test_bag_is_standard_mcap_with_frames_and_stamps(tmp_path: Path):
             if conn.topic == INFO_TOPIC:
                 assert json.loads(msg.data)["name"] == record.name
                 assert log_time == record.stamp_ns[0]
+                continue
+            if conn.topic in SCENE_TOPICS:  # no header: test_scene_bag.py
                 continue
             assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == log_time
             frames[conn.topic] = msg.header.frame_id
@@ -233,7 +244,8 @@ def test_bag_is_standard_mcap_with_frames_and_stamps(tmp_path: Path):
                                               record.series["orientation_wxyz"][i])
                 assert not msg.pose.covariance.any()
     assert log_times == sorted(log_times)
-    assert len(log_times) == 1 + 7 * len(record) + 1
+    scene = 2 * len(record) + 2 + 1  # /tf twice per row, markers at 10 Hz (0.1 s of rows), static
+    assert len(log_times) == 1 + 7 * len(record) + 1 + scene
     assert frames.pop("/cmd/wrench") == "base_link"
     assert frames.pop(DIAGNOSTICS_TOPIC) == ""
     assert set(frames.values()) == {"world"}
@@ -373,13 +385,13 @@ def test_interrupted_write_leaves_no_bag(tmp_path: Path, monkeypatch: pytest.Mon
     old = full_record(n=5)
     path = write_flight_bag(tmp_path / "b", old)
 
-    class FailingWriter(Writer):
+    class FailingWriter(Rosbag2Writer):
         def write(self, connection, timestamp, data):
             if timestamp > old.stamp_ns[2]:
                 raise OSError("disk full")
             super().write(connection, timestamp, data)
 
-    monkeypatch.setattr(bag_writer, "Writer", FailingWriter)
+    monkeypatch.setattr(bag_writer, "Rosbag2Writer", FailingWriter)
     with pytest.raises(OSError, match="disk full"):
         write_flight_bag(tmp_path / "c", old)
     with pytest.raises(OSError, match="disk full"):

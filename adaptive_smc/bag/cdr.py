@@ -6,7 +6,9 @@ size (at most 8) *relative to the end of the encapsulation header*. A string is 
 length that counts the terminating NUL, the bytes, then the NUL.
 
 When every string field of a message type holds a constant (the frame ids of this package's
-topics), every message of that type has the same size and the same field offsets. A
+topics) and every sequence a constant number of elements (the transforms of a ``/tf`` message,
+the markers of a marker array; a sequence is a ``uint32`` count, then its elements), every
+message of that type has the same size and the same field offsets. A
 :class:`FixedLayout` computes those offsets once from the type's definition in a ``rosbags``
 typestore and then encodes ``n`` messages at once into one ``(n, size)`` byte array through a
 NumPy structured dtype, instead of serialising message objects one by one.
@@ -68,22 +70,37 @@ class FixedLayout:
         typestore: typestore that defines ``msgtype`` (e.g. ``Stores.ROS2_JAZZY``).
         msgtype: ROS 2 type name, e.g. ``"nav_msgs/msg/Odometry"``.
         strings: value of every string field, by dotted path (e.g.
-            ``{"header.frame_id": "world"}``).
+            ``{"header.frame_id": "world"}``); an element of a sequence is addressed by its
+            index (``"transforms.0.child_frame_id"``).
+        sequences: number of elements of every sequence field, by dotted path (e.g.
+            ``{"transforms": 2}``; 0 for an empty one).
+        default_string: value of the string fields not in ``strings`` (None: each must be
+            given).
 
     Raises:
-        ValueError: the type has a variable-size field (sequence, or a string without an
-            entry in ``strings``), an unsupported field kind, or ``strings`` names a field
-            that is not a string of the type.
+        ValueError: the type has a variable-size field (a sequence without an entry in
+            ``sequences``, a string without one in ``strings`` and no default), an
+            unsupported field kind, or ``strings`` / ``sequences`` names a field that is not
+            a string / sequence of the type.
     """
 
-    def __init__(self, typestore: Typestore, msgtype: str, strings: Mapping[str, str]) -> None:
+    def __init__(self, typestore: Typestore, msgtype: str, strings: Mapping[str, str],
+                 sequences: Mapping[str, int] | None = None,
+                 default_string: str | None = None) -> None:
         self.msgtype = msgtype
         self._typestore = typestore
-        self._strings = dict(strings)
         self.leaves: tuple[Leaf, ...] = ()
+        sequences = dict(sequences or {})
         constants: list[tuple[int, bytes]] = []
-        unused = set(strings)
+        used_strings: dict[str, str] = {}
+        unused = set(strings) | set(sequences)
         pos = 0  # CDR position, relative to the end of the encapsulation header
+
+        def constant(data: bytes) -> None:
+            nonlocal pos
+            pos = _align(pos, 4)
+            constants.append((pos, data))
+            pos += len(data)
 
         def walk(typename: str, prefix: str) -> None:
             nonlocal pos
@@ -96,14 +113,28 @@ class FixedLayout:
                     walk(detail, path + ".")
                     continue
                 if kind == Nodetype.BASE and detail[0] == "string":
-                    if path not in strings:
+                    value = strings.get(path, default_string)
+                    if value is None:
                         raise ValueError(f"{msgtype}: string field {path!r} needs a fixed "
                                          "value for a fixed-size layout")
                     unused.discard(path)
-                    data = strings[path].encode() + b"\x00"
-                    pos = _align(pos, 4)
-                    constants.append((pos, len(data).to_bytes(4, "little") + data))
-                    pos += 4 + len(data)
+                    used_strings[path] = value
+                    data = value.encode() + b"\x00"
+                    constant(len(data).to_bytes(4, "little") + data)
+                    continue
+                if kind == Nodetype.SEQUENCE:
+                    if path not in sequences:
+                        raise ValueError(f"{msgtype}: sequence {path!r} needs a fixed length "
+                                         "for a fixed-size layout")
+                    unused.discard(path)
+                    count = sequences[path]
+                    constant(count.to_bytes(4, "little"))
+                    (element_kind, element), _ = detail
+                    if count and element_kind != Nodetype.NAME:
+                        raise ValueError(f"{msgtype}: sequence {path!r} of {element!r}: only "
+                                         "sequences of messages (or empty ones) are supported")
+                    for index in range(count):
+                        walk(element, f"{path}.{index}.")
                     continue
                 if kind == Nodetype.BASE:
                     element, count = detail[0], 1
@@ -123,7 +154,9 @@ class FixedLayout:
 
         walk(msgtype, "")
         if unused:
-            raise ValueError(f"{msgtype}: no string field(s) {sorted(unused)}")
+            raise ValueError(f"{msgtype}: no string or sequence field(s) {sorted(unused)}")
+        self._strings = used_strings
+        self._sequences = sequences
 
         #: Size of one serialised message [bytes], encapsulation header included.
         self.size = len(ENCAPSULATION_HEADER) + pos
@@ -210,6 +243,12 @@ class FixedLayout:
                 path = prefix + name
                 if kind == Nodetype.NAME:
                     kwargs[name] = build(detail, path + ".")
+                elif kind == Nodetype.SEQUENCE:
+                    (element_kind, element), _ = detail
+                    kwargs[name] = ([build(element, f"{path}.{i}.")
+                                     for i in range(self._sequences[path])]
+                                    if element_kind == Nodetype.NAME
+                                    else np.zeros(0, dtype=PRIMITIVE_DTYPES[element[0]]))
                 elif path in self._strings:
                     kwargs[name] = self._strings[path]
                 elif by_path[path].count > 1:

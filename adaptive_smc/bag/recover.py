@@ -36,6 +36,7 @@ from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_
 
 from adaptive_smc.bag.errors import BagError
 from adaptive_smc.bag.paths import METADATA, PARTIAL_SUFFIX
+from adaptive_smc.bag.rosbag2_writer import Rosbag2McapWriter, Rosbag2Writer
 
 MAGIC = b"\x89MCAP0\r\n"
 ORIG_SUFFIX = ".orig"
@@ -51,7 +52,7 @@ _RECORD_HEAD = struct.Struct("<BQ")  # opcode, body length
 _FOOTER_SIZE = _RECORD_HEAD.size + 20 + len(MAGIC)  # summary start, summary offset start, crc
 
 
-class _FlushingMcapWriter(McapWriter):
+class _FlushingMcapWriter(Rosbag2McapWriter):
     """rosbags' MCAP storage writer plus :meth:`flush` (rosbags 0.11.x internals)."""
 
     def flush(self) -> None:
@@ -66,8 +67,9 @@ class _FlushingMcapWriter(McapWriter):
         self.bio.flush()
 
 
-class FlushingWriter(Writer):
-    """``rosbags.rosbag2.Writer`` for MCAP (rosbag2 version 9) with :meth:`flush`.
+class FlushingWriter(Rosbag2Writer):
+    """:class:`~adaptive_smc.bag.rosbag2_writer.Rosbag2Writer` (MCAP, rosbag2 version 9) with
+    :meth:`flush`.
 
     Use like ``Writer``: ``open()``, ``add_connection()``, ``write()``, ``close()``. After
     :meth:`flush`, everything written so far survives a kill of the process and

@@ -11,9 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
+from rosbags.rosbag2.metadata import Qos
 from rosbags.typesys import Stores, get_typestore
 
 from adaptive_smc.bag.cdr import FixedLayout
+from adaptive_smc.bag.rosbag2_writer import offered_qos
 
 #: Message definitions used for writing and reading (ROS 2 Jazzy common_interfaces).
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -26,6 +28,13 @@ DIAGNOSTICS_MSGTYPE = "diagnostic_msgs/msg/DiagnosticArray"
 
 WORLD_FRAME = "world"
 BODY_FRAME = "base_link"
+
+#: The scene (:mod:`adaptive_smc.bag.scene`): transforms, moving markers, latched markers.
+TF_TOPIC = "/tf"
+TF_MSGTYPE = "tf2_msgs/msg/TFMessage"
+MARKERS_TOPIC = "/scene/markers"
+STATIC_MARKERS_TOPIC = "/scene/static"
+MARKER_MSGTYPE = "visualization_msgs/msg/MarkerArray"
 
 #: Path of the ``builtin_interfaces/Time`` stamp in every stamped message of the table.
 STAMP_FIELD = "header.stamp"
@@ -118,3 +127,18 @@ ODOM = FLIGHT_TOPICS[0]
 #: controller's topics (docs/interfaces.md) and /diagnostics.
 RECORDED_TOPICS: tuple[str, ...] = (*(spec.topic.lstrip("/") for spec in FLIGHT_TOPICS),
                                     DIAGNOSTICS_TOPIC)
+
+#: Latched topics (transient local, depth 1): a late subscriber still gets their one message.
+LATCHED_TOPICS = (INFO_TOPIC, STATIC_MARKERS_TOPIC)
+
+
+def offered_qos_of(topic: str) -> list[Qos]:
+    """The QoS this package's publisher of ``topic`` offers, for the bag's metadata: sensor
+    data (best effort, depth 5) for odometry, latched for :data:`LATCHED_TOPICS`, depth 100
+    for ``/tf`` (tf2's broadcaster), reliable depth 10 otherwise."""
+    name = "/" + topic.lstrip("/")
+    if name.endswith("/odom"):
+        return [offered_qos(reliable=False, depth=5)]
+    if name in LATCHED_TOPICS:
+        return [offered_qos(transient_local=True, depth=1)]
+    return [offered_qos(depth=100 if name == TF_TOPIC else 10)]

@@ -16,21 +16,29 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin
 
+from adaptive_smc.bag import scene
 from adaptive_smc.bag.diagnostics import Diagnostic, serialize_diagnostic
 from adaptive_smc.bag.errors import BagError
 from adaptive_smc.bag.paths import PARTIAL_SUFFIX
+from adaptive_smc.bag.rosbag2_writer import Rosbag2Writer
 from adaptive_smc.bag.topics import (
     DIAGNOSTICS_MSGTYPE,
     DIAGNOSTICS_TOPIC,
     FLIGHT_TOPICS,
     INFO_MSGTYPE,
     INFO_TOPIC,
+    MARKER_MSGTYPE,
+    MARKERS_TOPIC,
     ODOM,
     STAMP_FIELD,
+    STATIC_MARKERS_TOPIC,
+    TF_MSGTYPE,
+    TF_TOPIC,
     TYPESTORE,
     TopicSpec,
+    offered_qos_of,
 )
 from adaptive_smc.flight_record import FlightRecord
 
@@ -79,6 +87,55 @@ def _flight_stream(spec: TopicSpec, record: FlightRecord) -> _Stream:
             [blob[i:i + size] for i in range(0, n * size, size)])
 
 
+def _finite_rows(series: np.ndarray | None, n: int) -> np.ndarray:
+    """Mask (n,) of the rows where ``series`` (absent: none) has no NaN."""
+    if series is None:
+        return np.zeros(n, dtype=bool)
+    return np.all(np.isfinite(series.reshape(n, -1)), axis=1)
+
+
+def _linear(record: FlightRecord, name: str) -> np.ndarray:
+    """The translational part (n, 3) of a disturbance series (NaN when absent)."""
+    series = record.series.get(name)
+    return np.full((len(record), 3), np.nan) if series is None else series[:, :3]
+
+
+def scene_streams(record: FlightRecord) -> list[_Stream]:
+    """``/tf``, ``/scene/markers`` and ``/scene/static`` of ``record`` (:mod:`.scene`): the
+    vehicle's transform per odometry row, the reference's per reference row, moving markers at
+    :data:`~adaptive_smc.bag.scene.MARKER_RATE_HZ`, the static scene at the first stamp (the
+    wall from ``meta["wall"]``, if there)."""
+    stamps, n = record.stamp_ns, len(record)
+    position, attitude = record.series.get("position_m"), record.series.get("orientation_wxyz")
+    if not n or position is None or attitude is None:
+        return []
+    tf_stamps = [stamps]
+    tf_data = scene.transforms(scene.VEHICLE_TF, stamps, position, attitude)
+    reference = record.series.get("reference_position_m")
+    with_reference = _finite_rows(reference, n)
+    if with_reference.any():
+        reference_attitude = record.series.get("attitude_reference_wxyz")
+        q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        level = _finite_rows(reference_attitude, n)
+        if reference_attitude is not None:
+            q[level] = reference_attitude[level]
+        tf_stamps.append(stamps[with_reference])
+        tf_data += scene.transforms(scene.REFERENCE_TF, stamps[with_reference],
+                                    reference[with_reference], q[with_reference])
+    rows = scene.marker_rows(stamps)
+    moving = scene.moving_markers(stamps[rows], position[rows], attitude[rows],
+                                  _linear(record, "disturbance_estimate")[rows],
+                                  _linear(record, "true_disturbance")[rows])
+    wall = record.meta.get("wall")
+    static = scene.static_markers(
+        int(stamps[0]), None if wall is None else scene.Wall(tuple(wall["point_m"]),
+                                                             tuple(wall["normal"])),
+        reference[rows] if reference is not None else np.zeros((0, 3)))
+    return [(TF_TOPIC, TF_MSGTYPE, np.concatenate(tf_stamps).tolist(), tf_data),
+            (MARKERS_TOPIC, MARKER_MSGTYPE, stamps[rows].tolist(), moving),
+            (STATIC_MARKERS_TOPIC, MARKER_MSGTYPE, [int(stamps[0])], [static])]
+
+
 def _check_stamps(path: Path, stamps: np.ndarray, what: str) -> None:
     if stamps.size and (stamps.min() < 0 or stamps.max() > MAX_STAMP_NS):
         raise BagError(f"{path}: {what} stamps must lie in [0, {MAX_STAMP_NS}] ns "
@@ -97,6 +154,7 @@ def _streams(path: Path, record: FlightRecord,
     streams = [(INFO_TOPIC, INFO_MSGTYPE, [first], [TYPESTORE.serialize_cdr(info, INFO_MSGTYPE)])]
     streams += [_flight_stream(spec, record) for spec in FLIGHT_TOPICS
                 if spec is ODOM or any(name in record.series for name in spec.series)]
+    streams += scene_streams(record)
     entries = [Diagnostic(*entry) for entry in diagnostics]
     if entries:
         diag_stamps = [int(entry.stamp_ns) for entry in entries]
@@ -111,8 +169,9 @@ def _write_bag(path: Path, streams: list[_Stream]) -> None:
     stamps = np.concatenate([np.asarray(s[2], dtype=np.int64) for s in streams])
     topic_index = np.concatenate([np.full(len(s[2]), i) for i, s in enumerate(streams)])
     order = np.lexsort((topic_index, stamps)).tolist()
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        connections = [writer.add_connection(topic, msgtype, typestore=TYPESTORE)
+    with Rosbag2Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = [writer.add_connection(topic, msgtype, typestore=TYPESTORE,
+                                             offered_qos_profiles=offered_qos_of(topic))
                        for topic, msgtype, _, _ in streams]
         conn_of = [connections[i] for i in topic_index.tolist()]
         data_of = [data for stream in streams for data in stream[3]]
@@ -136,7 +195,10 @@ def write_flight_bag(path: str | os.PathLike[str], record: FlightRecord, *,
     sharing a message with one that is present is written as NaN. Every message has
     ``header.stamp`` = bag log time = the row's ``stamp_ns``. The header (name, case,
     formulation, seed, meta and the list of series) is one ``std_msgs/String`` JSON message on
-    ``/adaptive_smc/flight_info`` at the first stamp.
+    ``/adaptive_smc/flight_info`` at the first stamp. The 3-D scene (:func:`scene_streams`):
+    ``/tf``, ``/scene/markers``, ``/scene/static``. ``metadata.yaml`` is rosbag2's: the
+    distribution (``jazzy``) and each topic's offered QoS (:func:`~adaptive_smc.bag.topics.
+    offered_qos_of`).
 
     The bag is built under ``<path>.partial/`` and renamed to ``path`` only when complete, so a
     bag at ``path`` is never half-written; an interrupted write leaves at most the

@@ -196,7 +196,10 @@ def simulate_batch(flights: list[FlightSpec], duration_s: float,
                   "crash_cause": plant.crash_cause[i] or None,
                   "saturated_fraction": float(saturated[i] / max(n, 1)),
                   "odometry_lost_fraction": lost_samples / max(n, 1),
-                  "adaptive": bool(getattr(f.controller, "adaptive", False))}))
+                  "adaptive": bool(getattr(f.controller, "adaptive", False)),
+                  "wall": ({"point_m": list(f.plant.wall.point_m),
+                            "normal": list(f.plant.wall.normal)}
+                           if f.plant.wall.enabled else None)}))
     weights = controller.weights.copy() if has_weights else None
     return BatchResult(records=records, crashed=plant.crashed.copy(),
                        saturated_fraction=saturated / max(n, 1),
