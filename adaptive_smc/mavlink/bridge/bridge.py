@@ -567,7 +567,7 @@ class MavlinkBridge:
             self._on_odometry(dataclasses.replace(
                 odometry, stamp_ns=self.clock.stamp_ns(odometry.time_boot_us)))
 
-    def _send_if(self, make, now: float) -> None:
+    def _send_if(self, make: Callable[[object, float], object | None], now: float) -> None:
         """Send ``make(mav, now)`` unless it is None or the link is closed."""
         if self.link.is_open:
             msg = make(self.link.mav, now)

@@ -13,8 +13,9 @@ https://ardupilot.org/copter/docs/common-vio-tracking-camera.html):
   unknown, as the message definition asks);
 * VISION_POSITION_ESTIMATE — position NED and Euler ZYX NED←FRD.
 
-``time_usec`` is the odometry stamp [µs]: ArduPilot corrects offboard timestamps for jitter
-itself; PX4 maps them through TIMESYNC when that runs.
+``time_usec`` is the odometry stamp [µs], in the bridge's own clock — the clock it answers
+TIMESYNC with: ArduPilot corrects offboard timestamps for jitter itself; PX4 maps them through
+the TIMESYNC offset once converged (:mod:`.clock_sync`, docs/timesync.md).
 """
 
 from __future__ import annotations
