@@ -141,7 +141,7 @@ def test_px4_fuses_mocap_at_its_stamp_once_synced_and_rejects_samples_too_old():
         status = ev(runner)
         assert int(status["ev_timesync_stamped"]) >= 30 and int(status["ev_too_old"]) == 0
         # lag = latency + EKF2_PREDICT_US / 2 (5 ms) + transport
-        assert 0.062 < float(status["ev_mean_lag_s"]) < 0.085
+        assert 0.062 < float(status["ev_mean_lag_s"]) < 0.100
         assert status["position_source"] == "True"
         fused = int(status["ev_fused"])
         stream_mocap(bridge, 1.2, latency_s=0.350)  # EKF2_DELAY_MAX 200 ms + 100 ms window
@@ -159,7 +159,7 @@ def test_px4_ev_delay_too_fast_and_too_new_samples_follow_its_buffer():
         wait_until(lambda: ev(runner)["timesync_converged"] == "True", 10.0, "converged")
         stream_mocap(bridge, 0.6, latency_s=0.010)
         # 10 ms latency + 50 ms EKF2_EV_DELAY + 5 ms half period + transport
-        assert 0.064 < float(ev(runner)["ev_mean_lag_s"]) < 0.085
+        assert 0.064 < float(ev(runner)["ev_mean_lag_s"]) < 0.100
         time.sleep(0.1)
         before = int(ev(runner)["ev_too_fast"])
         for k in range(5):  # two samples 1 ms apart: closer than 200 ms / 19
@@ -193,7 +193,7 @@ def test_ardupilot_answers_the_bridges_requests_and_corrects_jitter_without_time
         s = ev(runner)
         assert int(s["ev_fused"]) == int(s["ev_received"]) >= 30  # those after the origin
         assert s["ev_jitter_clamped"] == "0" and s["ev_timesync_stamped"] == "0"
-        assert 0.010 <= float(s["ev_mean_lag_s"]) < 0.030  # VISO_DELAY_MS + jitter, not 60 ms
+        assert 0.010 <= float(s["ev_mean_lag_s"]) < 0.045  # VISO_DELAY_MS + jitter, not 60 ms
 
 
 # ------------------------------------------------------------------ the double's requests

@@ -23,8 +23,11 @@ ATT_POS_MOCAP:
   ``src/modules/ekf2/EKF/estimator_interface.cpp`` ``setExtVisionData``; the interval is
   ``EKF2_DELAY_MAX`` / (buffer length − 1), the buffer length
   ``min(round(1.5 EKF2_DELAY_MAX / EKF2_PREDICT_US), ceil(EKF2_DELAY_MAX / EKF2_PREDICT_US))``,
-  ``initialise_interface``). It is fused when the delayed-time horizon (``EKF2_DELAY_MAX``
-  behind now) passes it, and only if the horizon is less than 100 ms past it
+  ``initialise_interface``; PX4 sets the minimum interval from the IMU buffer's measured span).
+  It is fused when the delayed-time horizon — the oldest sample of the IMU buffer,
+  ``ceil(EKF2_DELAY_MAX / EKF2_PREDICT_US) − 1`` filter periods behind now: 190 ms with the
+  defaults; 152 ms measured on PX4 SIH, whose 250 Hz IMU makes the filter period 8 ms — passes
+  it, and only if the horizon is less than 100 ms past it
   (``src/lib/ringbuffer/TimestampedRingBuffer.hpp`` ``pop_first_older_than``): a sample older
   than the horizon by 100 ms on arrival is never fused (``too_old``). A sample stamped so far
   ahead of the horizon that the buffer has turned over before the horizon reaches it is lost
@@ -147,13 +150,16 @@ class ExternalVision:
         self._last_receipt_us: int | None = None
         self._interval_us: float | None = None
 
-    def _buffer(self) -> tuple[int, float]:
-        """PX4 ``initialise_interface``: observation buffer length and minimum interval [s]."""
+    def _buffer(self) -> tuple[int, float, float]:
+        """PX4 ``initialise_interface``: observation buffer length, minimum interval [s] and
+        the delayed-time horizon behind now [s] — the IMU buffer's span, (length − 1) filter
+        periods."""
         delay_max_ms = self.onboard.get("EKF2_DELAY_MAX")
         period_ms = self.onboard.get("EKF2_PREDICT_US") / 1000.0
         imu_length = max(2, math.ceil(delay_max_ms / period_ms))
         length = max(2, min(round(1.5 * delay_max_ms / period_ms), imu_length))
-        return length, delay_max_ms * 1e-3 / (length - 1)
+        horizon_s = (imu_length - 1) * period_ms * 1e-3
+        return length, horizon_s / (length - 1), horizon_s
 
     def on_sample(self, stamp_us: int, receipt_us: int) -> bool:
         """A sample stamped ``stamp_us`` (the sender's clock) received at ``receipt_us``
@@ -174,7 +180,7 @@ class ExternalVision:
             c.timesync_stamped += 1
         else:
             c.receipt_stamped += 1
-        length, min_interval_s = self._buffer()
+        length, min_interval_s, horizon_s = self._buffer()
         period_us = self.onboard.get("EKF2_PREDICT_US")
         fusion_us = sample_us - round(self.onboard.get("EKF2_EV_DELAY") * 1000) - round(
             period_us / 2)
@@ -182,7 +188,7 @@ class ExternalVision:
             c.too_fast += 1
             return False
         self._newest_us = fusion_us
-        horizon_us = receipt_us - self.onboard.get("EKF2_DELAY_MAX") * 1000
+        horizon_us = receipt_us - horizon_s * 1e6
         if horizon_us - fusion_us >= RING_MATCH_WINDOW_S * 1e6:
             c.too_old += 1
             return False
