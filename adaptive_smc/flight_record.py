@@ -39,6 +39,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from adaptive_smc.core.aerodynamics.wall_effect import WallParams
+
 #: Series that a complete record holds, with their per-sample shape.
 SERIES_SHAPES: dict[str, tuple[int, ...]] = {
     "position_m": (3,),
@@ -105,3 +107,10 @@ class FlightRecord:
         """The scalar fields (everything except the arrays), for JSON metadata."""
         return {f.name: getattr(self, f.name) for f in fields(self)
                 if f.name not in ("stamp_ns", "series")}
+
+
+def wall_meta(wall: WallParams) -> dict | None:
+    """A case's wall for a flight's ``meta["wall"]`` (the bag's scene draws it): its plane's
+    point (x, y) [m] and normal, world ENU; None when the case has no wall."""
+    return ({"point_m": list(wall.point_m), "normal": list(wall.normal)} if wall.enabled
+            else None)

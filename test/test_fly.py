@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap_reader import decoded_messages
 
 from adaptive_smc.bag import read_flight_bag
 from adaptive_smc.core.metrics import tracking_error_1norm
@@ -51,6 +52,30 @@ def test_fly_writes_bag_summary_figures_and_logs(live_flight: Path):
     for node in ("plant", "controller", "recorder"):
         log = (live_flight / "logs" / f"{node}.log").read_text()
         assert "Traceback" not in log
+
+
+def test_live_bag_holds_the_scene_for_rviz_and_foxglove(live_flight: Path):
+    """The recorder computed /tf and the markers from the flight topics (pip-only: no tf2_msgs
+    to subscribe to); read by the independent mcap decoder."""
+    messages = decoded_messages(live_flight / "bag")
+    odom_stamps = [_stamp(m.header) for _, m in messages["/odom"]]
+    children: dict[str, list[int]] = {}
+    for _, msg in messages["/tf"]:
+        (transform,) = msg.transforms
+        children.setdefault(transform.child_frame_id, []).append(_stamp(transform.header))
+    assert children["base_link"] == odom_stamps
+    assert len(children["reference"]) >= 0.99 * len(odom_stamps)
+    slots = {(stamp - odom_stamps[0]) // 100_000_000 for stamp in odom_stamps}
+    assert len(messages["/scene/markers"]) == len(slots) >= 10 * DURATION_S  # 10 Hz
+    ((log_time, static),) = messages["/scene/static"]
+    assert log_time == messages["/odom"][0][0]  # latched from the first sample on
+    kinds = {m.ns: m for m in static.markers}
+    assert sorted(kinds) == ["ground", "reference_path", "wall"]  # case 3 has the wall
+    assert len(kinds["reference_path"].points) >= 10 * DURATION_S - 2
+
+
+def _stamp(header) -> int:
+    return header.stamp.sec * 10**9 + header.stamp.nanosec
 
 
 def test_live_lockstep_flight_reproduces_the_headless_run(live_flight: Path):

@@ -157,11 +157,19 @@ def test_stop_signal_closes_a_complete_bag_with_the_messages_as_published(
     assert [deserialize_message(data, WrenchStamped) for data in recorded["/cmd/wrench"]] \
         == sent_wrench
     with Reader(output) as reader:  # metadata.yaml counts and receive-time log stamps
-        assert {c.topic: c.msgcount for c in reader.connections} == {"/odom": 300,
-                                                                      "/cmd/wrench": 300}
+        assert {c.topic: c.msgcount for c in reader.connections} == {
+            "/odom": 300, "/cmd/wrench": 300,  # and the scene computed from the odometry:
+            "/tf": 300, "/scene/markers": 30, "/scene/static": 1}
         stamps = [stamp for _, stamp, _ in reader.messages()]
     assert stamps == sorted(stamps)
     assert t_start <= stamps[0] and stamps[-1] <= t_end + 1_000_000_000
+    for data, tf in zip(sent_odom, recorded["/tf"]):
+        odom = deserialize_message(data, Odometry)
+        (transform,) = TYPESTORE.deserialize_cdr(tf, "tf2_msgs/msg/TFMessage").transforms
+        assert (transform.header.stamp.sec, transform.header.stamp.nanosec) == \
+            (odom.header.stamp.sec, odom.header.stamp.nanosec)
+        t, p = transform.transform.translation, odom.pose.pose.position
+        assert (transform.child_frame_id, t.x, t.y, t.z) == ("base_link", p.x, p.y, p.z)
     record = read_flight_bag(output)  # the package's analysis reads recorder bags
     assert len(record) == 300
     assert record.series["force_body_n"][:, 2].tolist() == [m.wrench.force.z

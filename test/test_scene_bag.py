@@ -1,6 +1,6 @@
 """The 3-D scene in a flight bag (/tf, markers) and rosbag2's metadata, read back by an
-independent reader: the ``mcap`` library with ``mcap-ros2-support``'s decoder (it parses the
-schema text in the file, none of rosbags' or our code), on a simulated case-3 flight."""
+independent reader (:mod:`mcap_reader`: the ``mcap`` library with ``mcap-ros2-support``'s
+decoder), on a simulated case-3 flight. The live recorder's bags: test_fly.py."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
+from mcap_reader import decoded_messages
 
 from adaptive_smc.bag import read_flight_bag, write_flight_bag
 from adaptive_smc.bag.scene import ARROW_M_PER_MPS2, arrow_orientation_wxyz
@@ -27,12 +27,7 @@ CASE3 = ROOT / "config" / "case3_wall_adaptive.yaml"
 def flight(tmp_path_factory):
     record = simulate_batch(flight_specs([load_case(CASE3)], 1, 0), 2.0).records[0]
     bag = write_flight_bag(tmp_path_factory.mktemp("scene") / "case3", record)
-    with (bag / "case3.mcap").open("rb") as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        messages: dict[str, list] = {}
-        for _, channel, message, decoded in reader.iter_decoded_messages():
-            messages.setdefault(channel.topic, []).append((message.log_time, decoded))
-    return record, bag, messages
+    return record, bag, decoded_messages(bag)
 
 
 def _stamp(header) -> int:

@@ -156,6 +156,14 @@ class Wall:
     point_m: tuple[float, float]
     normal: tuple[float, float]
 
+    @staticmethod
+    def from_meta(meta: dict) -> Wall | None:
+        """The wall a flight's ``meta["wall"]`` (:func:`~adaptive_smc.flight_record.wall_meta`)
+        describes, or None."""
+        wall = meta.get("wall")
+        return None if not wall else Wall(tuple(wall["point_m"]), tuple(wall["normal"]))
+
+
 
 def _marker(stamp_ns: int, ns: str, kind: int, position: tuple[float, float, float],
             yaw_rad: float, scale: tuple[float, float, float],

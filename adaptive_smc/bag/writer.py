@@ -126,10 +126,8 @@ def scene_streams(record: FlightRecord) -> list[_Stream]:
     moving = scene.moving_markers(stamps[rows], position[rows], attitude[rows],
                                   _linear(record, "disturbance_estimate")[rows],
                                   _linear(record, "true_disturbance")[rows])
-    wall = record.meta.get("wall")
     static = scene.static_markers(
-        int(stamps[0]), None if wall is None else scene.Wall(tuple(wall["point_m"]),
-                                                             tuple(wall["normal"])),
+        int(stamps[0]), scene.Wall.from_meta(record.meta),
         reference[rows] if reference is not None else np.zeros((0, 3)))
     return [(TF_TOPIC, TF_MSGTYPE, np.concatenate(tf_stamps).tolist(), tf_data),
             (MARKERS_TOPIC, MARKER_MSGTYPE, stamps[rows].tolist(), moving),

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..bag.topics import INFO_TOPIC, RECORDED_TOPICS
+from ..flight_record import wall_meta
 from ..mavlink.double.params import AUTOPILOTS
 from ..params.case_file import FlightCase
 from ..resources import config_dir
@@ -156,7 +157,7 @@ def stop_nodes(nodes: FlightProcesses, timeout_s: float = 10.0) -> dict[str, int
 def flight_info(case: FlightCase, seed: int, mode: str, formulation: str,
                 via_mavlink: str | None = None) -> str:
     """JSON of the bag's flight-info message (name, case, formulation, seed, metadata)."""
-    meta = {"mode": mode, "source": "adaptive-smc fly"}
+    meta = {"mode": mode, "source": "adaptive-smc fly", "wall": wall_meta(case.plant.wall)}
     if via_mavlink is not None:
         meta["via_mavlink"] = via_mavlink
     return json.dumps({"name": f"{case.name}/live", "case": case.name,

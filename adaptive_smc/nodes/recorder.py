@@ -25,6 +25,12 @@ Parameters (all read-only: they fix the bag's layout):
 * ``flush_period_s`` — at least this often the received messages reach the ``.mcap`` file.
 * ``qos_depth`` — subscription queue per topic.
 * ``best_effort_topics`` — topics subscribed best effort (their publishers are).
+* ``scene`` — also write the 3-D scene computed from the recorded flight topics
+  (:mod:`adaptive_smc.bag.live_scene`): ``/tf``, ``/scene/markers`` and, at the end,
+  ``/scene/static`` (default true; needs ``odom`` among the topics).
+
+``metadata.yaml`` is rosbag2's: ``ros_distro: jazzy`` and, per topic, the QoS this package's
+publisher of it offers (:func:`~adaptive_smc.bag.topics.offered_qos_of`).
 
 Crash safety: on SIGINT/SIGTERM the bag is closed completely (summary, footer,
 ``metadata.yaml``) and the process exits 0. On SIGKILL the file holds every message up to
@@ -47,6 +53,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import WriterError
 
+from ..bag.live_scene import LiveScene
 from ..bag.recover import FlushingWriter
 from ..bag.topics import (
     DIAGNOSTICS_MSGTYPE,
@@ -54,8 +61,14 @@ from ..bag.topics import (
     FLIGHT_TOPICS,
     INFO_MSGTYPE,
     INFO_TOPIC,
+    MARKER_MSGTYPE,
+    MARKERS_TOPIC,
     RECORDED_TOPICS,
+    STATIC_MARKERS_TOPIC,
+    TF_MSGTYPE,
+    TF_TOPIC,
     TYPESTORE,
+    offered_qos_of,
 )
 from ..params.schema import ParameterError, ParamSpec
 from .ros_params import declare
@@ -78,7 +91,16 @@ SPECS = {
                                 low_exclusive=True, read_only=True),
     "qos_depth": ParamSpec("subscription queue depth per topic (keep-last) [messages]",
                            low=1, high=100000, read_only=True),
+    "scene": ParamSpec("also write /tf and the scene markers computed from the recorded "
+                       "flight topics (needs odom among them)", read_only=True),
 }
+
+#: The scene's inputs: table topic -> the LiveScene method that takes its decoded messages.
+SCENE_INPUTS = {"/odom": "on_odometry", "/controller/reference": "on_reference",
+                "/controller/disturbance_estimate": "on_estimate",
+                "/plant/true_disturbance": "on_truth", INFO_TOPIC: "on_info"}
+SCENE_OUTPUTS = ((TF_TOPIC, TF_MSGTYPE), (MARKERS_TOPIC, MARKER_MSGTYPE),
+                 (STATIC_MARKERS_TOPIC, MARKER_MSGTYPE))
 
 
 def default_output(now: datetime | None = None) -> str:
@@ -86,17 +108,21 @@ def default_output(now: datetime | None = None) -> str:
     return f"bags/flight_{(now or datetime.now(timezone.utc)):%Y%m%dT%H%M%SZ}"
 
 
-def known_type(topic: str) -> str | None:
-    """The table's type for ``topic``, matched by name relative to any namespace, or None.
-
-    ``odom``, ``/odom`` and ``/uav1/odom`` all match the table's ``/odom``.
-    """
+def table_topic(topic: str, table) -> str | None:
+    """The entry of ``table`` (topic names) that ``topic`` is, matched by name relative to any
+    namespace, or None: ``odom``, ``/odom`` and ``/uav1/odom`` all match ``/odom``."""
     name = topic.lstrip("/")
-    for known, msgtype in KNOWN_TYPES.items():
+    for known in table:
         relative = known.lstrip("/")
         if name == relative or name.endswith("/" + relative):
-            return msgtype
+            return known
     return None
+
+
+def known_type(topic: str) -> str | None:
+    """The table's type for ``topic`` (:func:`table_topic` of :data:`KNOWN_TYPES`), or None."""
+    known = table_topic(topic, KNOWN_TYPES)
+    return None if known is None else KNOWN_TYPES[known]
 
 
 def topic_types(topics: list[str], types: list[str]) -> list[str]:
@@ -156,6 +182,7 @@ class RecorderNode(Node):
         output = Path(declare(self, "output", default_output(), SPECS["output"]))
         flush_period_s = declare(self, "flush_period_s", 1.0, SPECS["flush_period_s"])
         qos_depth = declare(self, "qos_depth", 100, SPECS["qos_depth"])
+        with_scene = bool(declare(self, "scene", True, SPECS["scene"]))
 
         msgtypes = topic_types(topics, types)
         classes = [message_class(msgtype) for msgtype in msgtypes]
@@ -175,8 +202,21 @@ class RecorderNode(Node):
             self._writer.open()
         except (OSError, WriterError) as exc:
             raise ParameterError(f"output: cannot create {str(output)!r}: {exc}") from None
-        connections = [self._writer.add_connection(topic, msgtype, typestore=TYPESTORE)
+        connections = [self._writer.add_connection(topic, msgtype, typestore=TYPESTORE,
+                                                   offered_qos_profiles=offered_qos_of(topic))
                        for topic, msgtype in zip(resolved, msgtypes)]
+        self._scene: LiveScene | None = None
+        self._scene_inputs: dict[int, tuple[str, str]] = {}  # connection id -> (method, type)
+        if with_scene and "/odom" in {table_topic(t, SCENE_INPUTS) for t in topics}:
+            self._scene = LiveScene()
+            self._scene_outputs = {
+                topic: self._writer.add_connection(topic, msgtype, typestore=TYPESTORE,
+                                                   offered_qos_profiles=offered_qos_of(topic))
+                for topic, msgtype in SCENE_OUTPUTS}
+            for topic, msgtype, connection in zip(topics, msgtypes, connections):
+                known = table_topic(topic, SCENE_INPUTS)
+                if known is not None and msgtype == KNOWN_TYPES[known]:
+                    self._scene_inputs[connection.id] = (SCENE_INPUTS[known], msgtype)
         self._writer.flush()
 
         best_effort = {self.resolve_topic_name(t) for t in self._declare_strings(
@@ -190,7 +230,11 @@ class RecorderNode(Node):
                               durability=DurabilityPolicy.VOLATILE)
 
         self._clock = self.get_clock()
-        for topic, name, cls, connection in zip(topics, resolved, classes, connections):
+        # odom last: a plant that starts once its odom has subscribers (start.odom_subscribers)
+        # then finds every other subscription of this recorder already created.
+        subscriptions = sorted(zip(topics, resolved, classes, connections),
+                               key=lambda entry: table_topic(entry[0], ("/odom",)) is not None)
+        for topic, name, cls, connection in subscriptions:
             self.create_subscription(cls, topic, partial(self._on_message, connection),
                                      qos(name), raw=True)
         # Wall (steady) time, not the node clock: flushing must go on when sim time stalls.
@@ -216,11 +260,24 @@ class RecorderNode(Node):
         return [] if value is None else list(value)
 
     def _on_message(self, connection: Connection, data: bytes) -> None:
-        """Store one message's serialised bytes, stamped with the receive time."""
-        self._writer.write(connection, self._clock.now().nanoseconds, data)
+        """Store one message's serialised bytes, stamped with the receive time (and the scene
+        messages it makes)."""
+        log_ns = self._clock.now().nanoseconds
+        self._writer.write(connection, log_ns, data)
+        if connection.id in self._scene_inputs:
+            method, msgtype = self._scene_inputs[connection.id]
+            msg = TYPESTORE.deserialize_cdr(bytes(data), msgtype)
+            self._write_scene(getattr(self._scene, method)(log_ns, msg))
+
+    def _write_scene(self, entries) -> None:
+        for topic, log_ns, data in entries:
+            self._writer.write(self._scene_outputs[topic], log_ns, data)
 
     def close(self) -> None:
-        """Close the bag completely: last chunk, summary, footer and ``metadata.yaml``."""
+        """Close the bag completely (the static scene first): last chunk, summary, footer and
+        ``metadata.yaml``."""
+        if self._scene is not None and (static := self._scene.static()) is not None:
+            self._write_scene([static])
         count = sum(self._writer.counts.values())
         self._writer.close()
         self.get_logger().info(f"closed bag {self._output}: {count} messages")

@@ -28,7 +28,7 @@ from ..core.controllers.interface import Controller, ControlOutput, ReferenceSam
 from ..core.plant.sensors import DropoutSchedule, Odometry
 from ..core.plant.simulator import BatchPlant, PlantParams
 from ..core.trajectories import ReferenceTrack, Trajectory
-from ..flight_record import FlightRecord
+from ..flight_record import FlightRecord, wall_meta
 
 ControllerSpec = ControllerParams | CascadedPIDParams
 """Parameters of any controller the loop can fly."""
@@ -197,9 +197,7 @@ def simulate_batch(flights: list[FlightSpec], duration_s: float,
                   "saturated_fraction": float(saturated[i] / max(n, 1)),
                   "odometry_lost_fraction": lost_samples / max(n, 1),
                   "adaptive": bool(getattr(f.controller, "adaptive", False)),
-                  "wall": ({"point_m": list(f.plant.wall.point_m),
-                            "normal": list(f.plant.wall.normal)}
-                           if f.plant.wall.enabled else None)}))
+                  "wall": wall_meta(f.plant.wall)}))
     weights = controller.weights.copy() if has_weights else None
     return BatchResult(records=records, crashed=plant.crashed.copy(),
                        saturated_fraction=saturated / max(n, 1),
