@@ -176,7 +176,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
         prepare_output(out, subdirs=("figures",))
         summary = fly_case(case, duration, out, mode=mode, seed=args.seed,
                            formulation=args.formulation, progress=_Progress(),
-                           via_mavlink=args.via_mavlink)
+                           via_mavlink=args.via_mavlink, foxglove_port=args.foxglove)
     except OutputError as exc:
         return _fail(prog, str(exc))
     except RuntimeError as exc:
@@ -341,6 +341,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="plant seed (default 0: the headless experiment's flight 0)")
     fly.add_argument("--formulation", choices=("paper", "cascaded"),
                      help="override the case's controller formulation")
+    fly.add_argument("--foxglove", nargs="?", const=8765, default=None,
+                     type=_int_in(0, 65535, "TCP port"), metavar="PORT",
+                     help="serve the live flight to Foxglove over its WebSocket protocol on "
+                          "ws://127.0.0.1:PORT (default port 8765; 0 = any free one), with "
+                          "/tf and the scene markers; Foxglove's layout for it and for our bags: "
+                          "share/adaptive_smc/config/foxglove/flight.json (docs/ros.md)")
     fly.set_defaults(func=cmd_fly)
 
     sitl = sub.add_parser(

@@ -251,7 +251,7 @@ def test_colcon_installs_share_files(colcon_workspace):
     assert (share / PACKAGE / "package.xml").read_bytes() == (ROOT / "package.xml").read_bytes()
     assert (share / "ament_index" / "resource_index" / "packages" / PACKAGE).is_file()
     for pattern, sub in (("*.yaml", "config"), ("*.yaml", "config/mavlink"),
-                         ("*.launch.py", "launch")):
+                         ("*.json", "config/foxglove"), ("*.launch.py", "launch")):
         for f in sorted((ROOT / sub).glob(pattern)):
             assert (share / PACKAGE / sub / f.name).is_file(), f"{sub}/{f.name} not installed"
 

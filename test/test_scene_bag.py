@@ -4,6 +4,7 @@ decoder), on a simulated case-3 flight. The live recorder's bags: test_fly.py.""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -112,3 +113,37 @@ def test_arrow_orientation_edge_cases():
     np.testing.assert_allclose(q[0], [1, 0, 0, 0])
     np.testing.assert_allclose(quat_to_matrix(q[1:2])[0][:, 0], [-1, 0, 0], atol=1e-12)
     np.testing.assert_allclose(quat_to_matrix(q[2:3])[0][:, 0], [0, 0, 1], atol=1e-12)
+
+
+def _panels(node) -> list[str]:
+    return [node] if isinstance(node, str) else _panels(node["first"]) + _panels(node["second"])
+
+
+def _resolve(message, path: str):
+    for name in path.split("."):
+        message = getattr(message, name)
+    return message
+
+
+def test_foxglove_layout_opens_our_bag(flight):
+    """Every panel of the shipped layout has a config, and every topic and message path it
+    shows exists in a bag (a real Foxglove is not available here: this is the check that the
+    layout's references resolve, with the independent decoder)."""
+    _, _, messages = flight
+    layout = json.loads((ROOT / "config" / "foxglove" / "flight.json").read_text())
+    panels = _panels(layout["layout"])
+    assert sorted(panels) == sorted(layout["configById"])
+    plotted = [path["value"] for panel in panels if panel.startswith("Plot!")
+               for path in layout["configById"][panel]["paths"]]
+    assert len(plotted) == 3 * 2 + 6 + 1
+    for value in plotted:
+        topic, _, field = value.partition(".")
+        (_, message), *_ = messages[topic]
+        assert isinstance(_resolve(message, field), float), value
+    scene_topics = layout["configById"]["3D!scene"]["topics"]
+    assert {"/scene/static", "/scene/markers"} <= set(scene_topics) <= set(messages)
+    frames = {key.removeprefix("frame:") for key in layout["configById"]["3D!scene"]["transforms"]}
+    children = {t.child_frame_id for _, m in messages["/tf"] for t in m.transforms}
+    assert frames == children
+    assert layout["configById"]["DiagnosticSummary!diagnostics"]["topicToRender"] == \
+        "/diagnostics"  # recorded by the live recorder (test_fly.py), not in headless bags

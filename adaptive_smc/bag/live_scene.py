@@ -18,10 +18,42 @@ import json
 import numpy as np
 
 from adaptive_smc.bag import scene
-from adaptive_smc.bag.topics import MARKERS_TOPIC, STATIC_MARKERS_TOPIC, TF_TOPIC
+from adaptive_smc.bag.topics import (
+    FLIGHT_TOPICS,
+    INFO_MSGTYPE,
+    INFO_TOPIC,
+    MARKER_MSGTYPE,
+    MARKERS_TOPIC,
+    STATIC_MARKERS_TOPIC,
+    TF_MSGTYPE,
+    TF_TOPIC,
+    TYPESTORE,
+    table_topic,
+)
 
 #: (topic, log time [ns], serialised message) to write.
 Entry = tuple[str, int, bytes]
+
+#: The scene's inputs: flight topic -> the :class:`LiveScene` method that takes its messages.
+SCENE_INPUTS = {"/odom": "on_odometry", "/controller/reference": "on_reference",
+                "/controller/disturbance_estimate": "on_estimate",
+                "/plant/true_disturbance": "on_truth", INFO_TOPIC: "on_info"}
+_INPUT_TYPES = {**{spec.topic: spec.msgtype for spec in FLIGHT_TOPICS}, INFO_TOPIC: INFO_MSGTYPE}
+#: The scene's outputs: (topic, type).
+SCENE_OUTPUTS = ((TF_TOPIC, TF_MSGTYPE), (MARKERS_TOPIC, MARKER_MSGTYPE),
+                 (STATIC_MARKERS_TOPIC, MARKER_MSGTYPE))
+
+
+def scene_input(topic: str, msgtype: str) -> str | None:
+    """The scene input (a key of :data:`SCENE_INPUTS`) that ``topic`` of type ``msgtype`` is
+    (matched relative to any namespace), or None."""
+    known = table_topic(topic, SCENE_INPUTS)
+    return known if known is not None and _INPUT_TYPES[known] == msgtype else None
+
+
+def has_odometry(topics) -> bool:
+    """Whether the odometry, which the scene is built around, is among ``topics``."""
+    return any(table_topic(topic, ("/odom",)) is not None for topic in topics)
 
 
 def _stamp_ns(header) -> int:
@@ -102,6 +134,12 @@ class LiveScene:
         except (ValueError, AttributeError):
             self._meta = {}
         return []
+
+    def feed(self, known: str, log_ns: int, data: bytes | memoryview) -> list[Entry]:
+        """The entries a message of scene input ``known`` (:func:`scene_input`), serialised as
+        received, makes."""
+        msg = TYPESTORE.deserialize_cdr(bytes(data), _INPUT_TYPES[known])
+        return getattr(self, SCENE_INPUTS[known])(log_ns, msg)
 
     def static(self) -> Entry | None:
         """The static scene (ground, wall, reference path) at the first odometry's log time,

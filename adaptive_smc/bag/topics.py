@@ -142,3 +142,14 @@ def offered_qos_of(topic: str) -> list[Qos]:
     if name in LATCHED_TOPICS:
         return [offered_qos(transient_local=True, depth=1)]
     return [offered_qos(depth=100 if name == TF_TOPIC else 10)]
+
+
+def table_topic(topic: str, table) -> str | None:
+    """The entry of ``table`` (topic names) that ``topic`` is, matched by name relative to any
+    namespace, or None: ``odom``, ``/odom`` and ``/uav1/odom`` all match ``/odom``."""
+    name = topic.lstrip("/")
+    for known in table:
+        relative = known.lstrip("/")
+        if name == relative or name.endswith("/" + relative):
+            return known
+    return None

@@ -165,9 +165,12 @@ def flight_info(case: FlightCase, seed: int, mode: str, formulation: str,
 
 
 def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
-                    env: dict[str, str], sim: bool, progress=None) -> float:
+                    env: dict[str, str], sim: bool, progress=None,
+                    foxglove_port: int | None = None) -> float:
     """Publish the flight info, follow ``/clock`` (or, on the wall clock, the time since the
-    first ``plant/true_disturbance`` sample: the vehicle flies) until ``duration_s``.
+    first ``plant/true_disturbance`` sample: the vehicle flies) until ``duration_s``; with
+    ``foxglove_port``, serve the flight topics and the scene to Foxglove meanwhile
+    (:mod:`.foxglove_relay`).
 
     Returns the flown (simulated) time [s]. Raises RuntimeError if a node dies early.
     """
@@ -181,6 +184,14 @@ def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
     rclpy.init(args=[])
     try:
         node = rclpy.create_node("adaptive_smc_fly")
+        relay = None
+        if foxglove_port is not None:
+            from ..nodes.recorder import known_type
+            from .foxglove_relay import FoxgloveRelay
+            relay = FoxgloveRelay(node, [(topic, known_type(topic)) for topic in
+                                         (*RECORDED_TOPICS, INFO_TOPIC)], foxglove_port)
+            print(f"fly: Foxglove: open ws://127.0.0.1:{relay.port} (foxglove.sdk.v1)",
+                  file=sys.stderr, flush=True)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         pub = node.create_publisher(String, INFO_TOPIC, latched)
         sim_now = [0.0]
@@ -213,6 +224,8 @@ def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
                                    f"{wall_limit:.0f} s of wall time")
             if progress is not None:
                 progress("fly", flown / duration_s)
+        if relay is not None:
+            relay.close()
         node.destroy_node()
         return flown
     finally:
@@ -221,7 +234,7 @@ def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
 
 def fly_case(case: FlightCase, duration_s: float, out: Path, mode: str = "lockstep",
              seed: int = 0, formulation: str | None = None, progress=None,
-             via_mavlink: str | None = None) -> dict:
+             via_mavlink: str | None = None, foxglove_port: int | None = None) -> dict:
     """Fly ``case`` live, record ``out/bag``, analyse it into ``out/`` and return the summary.
 
     Raises:
@@ -239,8 +252,8 @@ def fly_case(case: FlightCase, duration_s: float, out: Path, mode: str = "lockst
     used = formulation or case.controller.formulation
     info = flight_info(case, seed, mode, used, via_mavlink)
     try:
-        wait_for_flight(duration_s, info, nodes, env,
-                        sim=mode != "realtime", progress=progress)
+        wait_for_flight(duration_s, info, nodes, env, sim=mode != "realtime",
+                        progress=progress, foxglove_port=foxglove_port)
     finally:
         codes = stop_nodes(nodes)
     bad = {name: code for name, code in codes.items() if code != 0}

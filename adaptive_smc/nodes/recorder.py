@@ -53,7 +53,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import WriterError
 
-from ..bag.live_scene import LiveScene
+from ..bag.live_scene import SCENE_OUTPUTS, LiveScene, has_odometry, scene_input
 from ..bag.recover import FlushingWriter
 from ..bag.topics import (
     DIAGNOSTICS_MSGTYPE,
@@ -61,14 +61,10 @@ from ..bag.topics import (
     FLIGHT_TOPICS,
     INFO_MSGTYPE,
     INFO_TOPIC,
-    MARKER_MSGTYPE,
-    MARKERS_TOPIC,
     RECORDED_TOPICS,
-    STATIC_MARKERS_TOPIC,
-    TF_MSGTYPE,
-    TF_TOPIC,
     TYPESTORE,
     offered_qos_of,
+    table_topic,
 )
 from ..params.schema import ParameterError, ParamSpec
 from .ros_params import declare
@@ -95,28 +91,10 @@ SPECS = {
                        "flight topics (needs odom among them)", read_only=True),
 }
 
-#: The scene's inputs: table topic -> the LiveScene method that takes its decoded messages.
-SCENE_INPUTS = {"/odom": "on_odometry", "/controller/reference": "on_reference",
-                "/controller/disturbance_estimate": "on_estimate",
-                "/plant/true_disturbance": "on_truth", INFO_TOPIC: "on_info"}
-SCENE_OUTPUTS = ((TF_TOPIC, TF_MSGTYPE), (MARKERS_TOPIC, MARKER_MSGTYPE),
-                 (STATIC_MARKERS_TOPIC, MARKER_MSGTYPE))
-
 
 def default_output(now: datetime | None = None) -> str:
     """``bags/flight_<UTC time, e.g. 20260101T120000Z>`` for ``now`` (default: the present)."""
     return f"bags/flight_{(now or datetime.now(timezone.utc)):%Y%m%dT%H%M%SZ}"
-
-
-def table_topic(topic: str, table) -> str | None:
-    """The entry of ``table`` (topic names) that ``topic`` is, matched by name relative to any
-    namespace, or None: ``odom``, ``/odom`` and ``/uav1/odom`` all match ``/odom``."""
-    name = topic.lstrip("/")
-    for known in table:
-        relative = known.lstrip("/")
-        if name == relative or name.endswith("/" + relative):
-            return known
-    return None
 
 
 def known_type(topic: str) -> str | None:
@@ -206,17 +184,16 @@ class RecorderNode(Node):
                                                    offered_qos_profiles=offered_qos_of(topic))
                        for topic, msgtype in zip(resolved, msgtypes)]
         self._scene: LiveScene | None = None
-        self._scene_inputs: dict[int, tuple[str, str]] = {}  # connection id -> (method, type)
-        if with_scene and "/odom" in {table_topic(t, SCENE_INPUTS) for t in topics}:
+        self._scene_inputs: dict[int, str] = {}  # connection id -> scene input
+        if with_scene and has_odometry(topics):
             self._scene = LiveScene()
             self._scene_outputs = {
                 topic: self._writer.add_connection(topic, msgtype, typestore=TYPESTORE,
                                                    offered_qos_profiles=offered_qos_of(topic))
                 for topic, msgtype in SCENE_OUTPUTS}
             for topic, msgtype, connection in zip(topics, msgtypes, connections):
-                known = table_topic(topic, SCENE_INPUTS)
-                if known is not None and msgtype == KNOWN_TYPES[known]:
-                    self._scene_inputs[connection.id] = (SCENE_INPUTS[known], msgtype)
+                if (known := scene_input(topic, msgtype)) is not None:
+                    self._scene_inputs[connection.id] = known
         self._writer.flush()
 
         best_effort = {self.resolve_topic_name(t) for t in self._declare_strings(
@@ -264,10 +241,8 @@ class RecorderNode(Node):
         messages it makes)."""
         log_ns = self._clock.now().nanoseconds
         self._writer.write(connection, log_ns, data)
-        if connection.id in self._scene_inputs:
-            method, msgtype = self._scene_inputs[connection.id]
-            msg = TYPESTORE.deserialize_cdr(bytes(data), msgtype)
-            self._write_scene(getattr(self._scene, method)(log_ns, msg))
+        if self._scene is not None and connection.id in self._scene_inputs:
+            self._write_scene(self._scene.feed(self._scene_inputs[connection.id], log_ns, data))
 
     def _write_scene(self, entries) -> None:
         for topic, log_ns, data in entries:
