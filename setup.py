@@ -25,6 +25,7 @@ EXECUTABLES = {
     "controller": "adaptive_smc.nodes.controller:main",
     "recorder": "adaptive_smc.nodes.recorder:main",
     "mavlink_bridge": "adaptive_smc.nodes.mavlink_bridge:main",
+    "mocap_odometry": "adaptive_smc.nodes.mocap_odometry:main",
 }
 
 

@@ -103,3 +103,14 @@ def small_rotation_quat(rotvec: np.ndarray) -> np.ndarray:
     half = 0.5 * angle
     scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-300), 0.5)
     return np.concatenate([np.cos(half), rotvec * scale], axis=-1)
+
+
+def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
+    """Rotation vector ``(..., 3)`` [rad] of unit quaternions ``(..., 4)`` (exact logarithm map,
+    the inverse of :func:`small_rotation_quat`; angle in [0, π])."""
+    q = quat_normalize(q)
+    vec = q[..., 1:]
+    norm = np.linalg.norm(vec, axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(norm, q[..., :1])
+    scale = np.where(norm > 1e-12, angle / np.maximum(norm, 1e-300), 2.0)
+    return vec * scale

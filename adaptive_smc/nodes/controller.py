@@ -84,6 +84,7 @@ from .conversions import (
 )
 from .ros_params import SchemaParameters, declare
 from .runner import run
+from .sample_gate import SampleGate
 
 OUTPUTS = ("attitude_thrust", "position_setpoint")
 STATE_PERIOD_S = 0.1
@@ -141,11 +142,6 @@ EXTRA = {
 }
 
 
-CLOCK_RESET_NS = 1_000_000_000
-"""A jump back of the odometry stamps by more than this (a restarted sim-time plant) starts a
-new time base instead of being refused as out of order."""
-
-
 class ControllerNode(Node):
     """The ASMC as a ROS node (see the module docstring)."""
 
@@ -191,7 +187,7 @@ class ControllerNode(Node):
         self._trajectory = self.params.reference.trajectory()
         self._setpoint: PoseStamped | None = None
         self._t0_ns: int | None = None
-        self._last_stamp_ns = -1
+        self._gate = SampleGate(self._timeout_ns)
         self._last_accept_ns: int | None = None
         self._last_yaw = 0.0
         self._failsafe_since_ns: int | None = None
@@ -305,19 +301,13 @@ class ControllerNode(Node):
         stamp = stamp_ns(msg.header.stamp)
         now = self.get_clock().now().nanoseconds
         with self._lock:
-            if not odometry_is_finite(msg):
-                self._counts["non_finite"] += 1
-                return
-            if self._last_stamp_ns - stamp > CLOCK_RESET_NS:
+            refused, reset = self._gate.check(stamp, now, odometry_is_finite(msg))
+            if reset:
                 self.get_logger().warning("odometry clock jumped back: new flight, new time base")
-                self._last_stamp_ns, self._t0_ns = -1, None
-            if stamp <= self._last_stamp_ns:
-                self._counts["out_of_order"] += 1
+                self._t0_ns = None
+            if refused is not None:
+                self._counts[refused] += 1
                 return
-            if now - stamp > self._timeout_ns:
-                self._counts["stale"] += 1
-                return
-            self._last_stamp_ns = stamp
             self._last_accept_ns = now
             if self._failsafe_since_ns is not None:
                 self.get_logger().info("fresh odometry: leaving failsafe")
@@ -455,7 +445,8 @@ class ControllerNode(Node):
             count, since = self._window
             rate = (self._counts["accepted"] - count) / max((now - since) * 1e-9, 1e-9)
             self._window = (self._counts["accepted"], now)
-            age = (now - self._last_stamp_ns) * 1e-9 if self._last_stamp_ns > 0 else math.inf
+            last = self._gate.last_stamp_ns
+            age = (now - last) * 1e-9 if last > 0 else math.inf
             failsafe = self._failsafe_since_ns is not None
             values = {"loop_rate_hz": f"{rate:.1f}", "odometry_age_s": f"{age:.4f}",
                       "failsafe": str(failsafe),
@@ -463,9 +454,9 @@ class ControllerNode(Node):
                       **{k: str(v) for k, v in self._counts.items()}}
         status = DiagnosticStatus(name="adaptive_smc: controller", hardware_id="asmc")
         status.level = DiagnosticStatus.ERROR if failsafe else (
-            DiagnosticStatus.WARN if self._last_stamp_ns < 0 else DiagnosticStatus.OK)
+            DiagnosticStatus.WARN if self._gate.last_stamp_ns < 0 else DiagnosticStatus.OK)
         status.message = ("failsafe: no fresh odometry" if failsafe else
-                          "waiting for odometry" if self._last_stamp_ns < 0 else
+                          "waiting for odometry" if self._gate.last_stamp_ns < 0 else
                           "not engaged (vehicle not armed in offboard)" if not self._engaged
                           else "tracking")
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]

@@ -127,6 +127,10 @@ PLANT_SPECS: dict[str, ParamSpec] = {
     "sensor.dropout_mean_s": _pos("mean odometry outage length [s]", 60.0, read_only=True),
     "sensor.dropout_seed": ParamSpec("seed of the outage schedule", low=0, high=2**31 - 1,
                                      read_only=True),
+    "sensor.pose_only": ParamSpec("the mocap gives the pose only: velocity and angular rate "
+                                  "estimated from it (α–β trackers, as the mocap_odometry "
+                                  "node) instead of the finite difference and the gyro",
+                                  read_only=True),
     "initial_position_m": _any("start position, world ENU [m]"),
     "initial_yaw_rad": ParamSpec("start yaw [rad]", low=-math.pi, high=math.pi),
     "constant_force_world_n": _any("constant unknown force, world ENU [N]", 100.0),

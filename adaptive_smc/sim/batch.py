@@ -196,6 +196,8 @@ def simulate_batch(flights: list[FlightSpec], duration_s: float,
                   "crash_cause": plant.crash_cause[i] or None,
                   "saturated_fraction": float(saturated[i] / max(n, 1)),
                   "odometry_lost_fraction": lost_samples / max(n, 1),
+                  "odometry_velocity_rms_error_mps": float(
+                      plant.odometry_velocity_rms_error_mps()[i]),
                   "adaptive": bool(getattr(f.controller, "adaptive", False)),
                   "wall": wall_meta(f.plant.wall)}))
     weights = controller.weights.copy() if has_weights else None

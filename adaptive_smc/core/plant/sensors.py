@@ -11,6 +11,14 @@ velocities are calculated", and the on-board IMU supplies the attitude. The mode
 * attitude: truth rotated by a small random rotation of σ_att per axis (IMU attitude estimate);
 * angular velocity: gyro = truth + white noise σ_ω;
 * optional transport delay (handled by the simulation loop, see :mod:`adaptive_smc.sim`);
+* ``pose_only``: the mocap system delivers the pose only (as ROS 2 drivers publish
+  ``geometry_msgs/PoseStamped``) and velocity and angular rate are estimated from the measured
+  poses by :class:`~adaptive_smc.core.pose_twist.PoseTwistEstimator` — what the
+  ``mocap_odometry`` node does with a real system's poses — instead of the finite difference
+  and the gyro. (In simulation the estimator sees every measured sample, also those the
+  dropout schedule then loses; the node sees only the delivered ones.)
+* the RMS error of the velocity it reports against the true velocity, per flight
+  (:meth:`ViconOdometry.velocity_rms_error_mps`), for either source;
 * optional dropouts (:class:`DropoutSchedule`): bursts of odometry samples that never reach the
   controller, as when the motion-capture system loses the markers or the radio link drops
   packets. The sample is still taken (the finite-difference velocity of the next delivered
@@ -25,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..noise import NormalStream, stream_rng
+from ..pose_twist import PoseTwistEstimator
 from ..rotations import quat_multiply, quat_to_matrix, small_rotation_quat
 from .rigid_body import OMEGA, POS, QUAT
 
@@ -44,6 +53,8 @@ class SensorParams:
         dropout_mean_s: mean length of an outage [s].
         dropout_seed: seed of the outage schedule (one schedule per parameter set, not per
             flight: flights that share these parameters lose the same samples).
+        pose_only: velocity and angular rate estimated from the measured poses (module
+            docstring) instead of the finite difference and the gyro.
     """
 
     rate_hz: float = 100.0
@@ -54,6 +65,7 @@ class SensorParams:
     dropout_rate_hz: float = 0.0
     dropout_mean_s: float = 0.1
     dropout_seed: int = 0
+    pose_only: bool = False
 
 
 @dataclass
@@ -93,6 +105,11 @@ class ViconOdometry:
         self._rate_hz = params[0].rate_hz
         self._noise = NormalStream(seeds, "odometry", 9)
         self._last_position: np.ndarray | None = None
+        self._pose_only = np.array([p.pose_only for p in params])[:, None]
+        self._twist = (PoseTwistEstimator(len(params), self._rate_hz)
+                       if self._pose_only.any() else None)
+        self._samples = 0
+        self._velocity_sq_error = np.zeros(len(params))
 
     def sample(self, state: np.ndarray, true_velocity_world: np.ndarray) -> Odometry:
         """Measure ``state`` (B, 17); the first sample's velocity is the true velocity."""
@@ -105,10 +122,22 @@ class ViconOdometry:
         self._last_position = position
         q = quat_multiply(state[:, QUAT], small_rotation_quat(self._sigma_att * xi[:, 3:6]))
         q = q / np.linalg.norm(q, axis=1, keepdims=True)
+        omega = state[:, OMEGA] + self._sigma_w * xi[:, 6:9]
+        if self._twist is not None:
+            self._twist.update(self._samples / self._rate_hz, position, q)
+            velocity_world = np.where(self._pose_only, self._twist.velocity_world_mps,
+                                      velocity_world)
+            omega = np.where(self._pose_only, self._twist.angular_velocity_body_radps, omega)
+        self._samples += 1
+        self._velocity_sq_error += np.sum((velocity_world - true_velocity_world) ** 2, axis=1)
         r = quat_to_matrix(q)
         velocity_body = np.einsum("bji,bj->bi", r, velocity_world)  # Rᵀ v
-        omega = state[:, OMEGA] + self._sigma_w * xi[:, 6:9]
         return Odometry(position, q, velocity_body, omega)
+
+    def velocity_rms_error_mps(self) -> np.ndarray:
+        """Per flight (B,), the RMS over the samples and the three axes of the reported
+        (world) velocity's error against the true velocity [m/s]."""
+        return np.sqrt(self._velocity_sq_error / (3 * max(self._samples, 1)))
 
 
 def standing_odometry(state: np.ndarray) -> Odometry:

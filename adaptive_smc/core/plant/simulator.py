@@ -244,3 +244,7 @@ class BatchPlant:
     def measure(self) -> Odometry:
         """An odometry sample of the current state (call once per odometry period)."""
         return self._sensor.sample(self.state, self.state[:, VEL])
+
+    def odometry_velocity_rms_error_mps(self) -> np.ndarray:
+        """Per flight, the odometry velocity's RMS error against the truth so far [m/s]."""
+        return self._sensor.velocity_rms_error_mps()
