@@ -26,6 +26,7 @@ EXECUTABLES = {
     "recorder": "adaptive_smc.nodes.recorder:main",
     "mavlink_bridge": "adaptive_smc.nodes.mavlink_bridge:main",
     "mocap_odometry": "adaptive_smc.nodes.mocap_odometry:main",
+    "scene": "adaptive_smc.nodes.scene:main",
 }
 
 

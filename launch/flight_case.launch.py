@@ -1,4 +1,4 @@
-"""Fly one flight case with a full ROS 2 install: plant, controller and recorder.
+"""Fly one flight case with a full ROS 2 install: plant, controller, recorder and the live scene.
 
     ros2 launch adaptive_smc flight_case.launch.py case:=/path/to/case3_wall_adaptive.yaml
 
@@ -39,4 +39,6 @@ def generate_launch_description() -> LaunchDescription:
              output="screen", parameters=[case, sim_time]),
         Node(package="adaptive_smc", executable="recorder", name="recorder", output="screen",
              parameters=[case, sim_time, {"output": bag}]),
+        Node(package="adaptive_smc", executable="scene", name="scene", output="screen",
+             parameters=[case, sim_time]),  # markers and /tf for RViz / Foxglove, live
     ])

@@ -27,7 +27,7 @@ PACKAGE = "adaptive_smc"
 # Executables `colcon build` must install to install/adaptive_smc/lib/adaptive_smc/.
 # Extend this together with setup.py's EXECUTABLES table (a test below checks they agree).
 EXPECTED_EXECUTABLES: tuple[str, ...] = ("adaptive-smc", "plant", "controller", "recorder",
-                                          "mavlink_bridge", "mocap_odometry")
+                                          "mavlink_bridge", "mocap_odometry", "scene")
 
 # ROS packages the nodes import (all from common_interfaces / rcl_interfaces + rclpy).
 ROS_EXEC_DEPENDS = (

@@ -83,7 +83,8 @@ class LiveScene:
         self._slot = -1
         self._path: list[np.ndarray] = []
         self._path_slot = -1
-        self._meta: dict = {}
+        self.wall: scene.Wall | None = None
+        """The wall to draw: from the flight info's ``meta["wall"]``, or set directly."""
 
     def _marker_slot(self, stamp_ns: int) -> int:
         assert self._first is not None
@@ -130,9 +131,9 @@ class LiveScene:
     def on_info(self, _log_ns: int, msg) -> list[Entry]:
         """The flight-info JSON: its ``meta`` names the wall (``meta["wall"]``)."""
         try:
-            self._meta = dict(json.loads(msg.data).get("meta") or {})
-        except (ValueError, AttributeError):
-            self._meta = {}
+            self.wall = scene.Wall.from_meta(dict(json.loads(msg.data).get("meta") or {}))
+        except (ValueError, AttributeError, KeyError, TypeError):
+            self.wall = None
         return []
 
     def feed(self, known: str, log_ns: int, data: bytes | memoryview) -> list[Entry]:
@@ -148,4 +149,4 @@ class LiveScene:
             return None
         path = np.array(self._path) if self._path else np.zeros((0, 3))
         return (STATIC_MARKERS_TOPIC, self._first[0],
-                scene.static_markers(self._first[1], scene.Wall.from_meta(self._meta), path))
+                scene.static_markers(self._first[1], self.wall, path))
