@@ -29,6 +29,7 @@ from rosbags.highlevel import AnyReader
 
 from adaptive_smc.analysis.analyze import read_records
 from adaptive_smc.analysis.sitl_metrics import phase_metrics, plan_from_files, truth_metrics
+from adaptive_smc.bag.reader import read_diagnostics
 from adaptive_smc.live.fly import free_loopback_port
 from adaptive_smc.live.sitl import AUTOPILOTS, check_binary, fly_sitl_once, params_files
 from adaptive_smc.resources import config_dir
@@ -307,21 +308,32 @@ def test_half_second_mocap_dropout_the_ekf_predicts_then_fuses_again(autopilot, 
     assert fused_after and all(fused_after), reports[-5:]
 
 
+def _controller_failsafe_ns(bag: Path) -> list[int]:
+    """Stamps [ns] of the controller's /diagnostics saying it is in its failsafe."""
+    return [stamp for stamp, _, name, _, values in read_diagnostics(bag)
+            if "controller" in name and values.get("failsafe") == "True"]
+
+
 @pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
-def test_two_second_mocap_dropout_the_autopilot_failsafe_acts(autopilot, tmp_path, short_case):
+def test_two_second_mocap_dropout_the_controller_failsafe_bridges_it_then_the_flight_goes_on(
+        autopilot, tmp_path, short_case):
+    """Seen on ArduCopter SITL: EKF3's flags stay on through 2 s without ExtNav and ArduCopter
+    takes no action in GUIDED_NOGPS; the controller's own failsafe (level, slow descent, from
+    ``odom_timeout_s`` = 0.5 s) holds the vehicle until the mocap is back."""
     outcome, _ = _fly_on_mocap(autopilot, tmp_path / "run", short_case, dropout_s=2.0)
-    assert outcome.engaged
+    assert not outcome.failure, outcome.failure
+    assert outcome.engaged and outcome.landed and outcome.disarmed
     assert outcome.left_running == []
     _nothing_lost(outcome.bag)
     start, end = _dropout_window_ns(outcome.bag)
     assert 1.9e9 <= end - start <= 2.3e9
-    reports = _statuses(outcome.bag, "/vicon/estimator")
-    lost = [v for t, v in reports if "fusing_vision" in v and start < t < end + 0.5e9
-            and v["fusing_vision"] == "False"]
-    assert lost, "the EKF never reported losing the mocap"
-    states = _statuses(outcome.bag, "/vehicle/state")
-    modes_after = {v.get("mode") for t, v in states if t > start}
-    assert outcome.engagement != "engaged" or modes_after - {"OFFBOARD", "GUIDED_NOGPS"}, \
-        (outcome.engagement, modes_after)  # the autopilot took over: its own mode
+    failsafe = _controller_failsafe_ns(outcome.bag)
+    assert any(start + 0.4e9 < t < end + 1.5e9 for t in failsafe), failsafe[:5]
     truth_ns, truth_z = _stamps_and_z(outcome.bag, "/vicon/truth")
-    assert truth_z[truth_ns > start].min() > -0.1  # never below the ground it stood on
+    before = truth_z[(truth_ns > start - 1e9) & (truth_ns <= start)].mean()
+    around = (truth_ns > start) & (truth_ns < end + 3e9)
+    assert truth_z[around].min() > before - 0.3  # the slow descent, not a fall
+    reports = _statuses(outcome.bag, "/vicon/estimator")
+    fused_after = [v["fusing_vision"] == "True" for t, v in reports
+                   if "fusing_vision" in v and end + 2e9 < t < end + 10e9]
+    assert fused_after and all(fused_after), reports[-5:]

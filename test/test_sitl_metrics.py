@@ -9,6 +9,7 @@ from adaptive_smc.analysis.sitl_metrics import (
     SitlPlan,
     across_runs,
     axes_mm,
+    estimator_summary,
     mission_only,
     phase_metrics,
     plan_from_files,
@@ -80,3 +81,20 @@ def test_the_shipped_sitl_files_plan_the_issues_session(name):
     plan = plan_from_files([config_dir() / "mavlink" / name])
     assert plan.climb_s == 4.0 and plan.mission_s == 144.0
     assert plan.phases == {"hold": (0.0, 60.0), "dip": (64.0, 144.0)}
+
+
+def test_estimator_summary_skips_the_ratios_px4_did_not_test():
+    def report(t_s: float, fusing: bool, horiz: str) -> tuple[int, str, dict[str, str]]:
+        return (int(t_s * 1e9), "", {"fusing_vision": str(fusing), "pos_horiz_ratio": horiz,
+                                     "pos_vert_ratio": "0.1000", "yaw_ratio": "nan"})
+    statuses = [report(0.5, False, "0.9000"),  # before the window
+                report(1.0, True, "0.2000"), report(2.0, True, "nan"),
+                report(3.0, False, "0.4000"), (int(3.5e9), "EKF3 IMU0 is using external nav data",
+                                               {})]
+    out = estimator_summary(statuses, int(1e9), int(4e9))
+    assert out["reports"] == 3
+    assert out["fusing_vision_fraction"] == pytest.approx(2 / 3)
+    assert out["pos_horiz_ratio"] == {"mean": pytest.approx(0.3), "max": pytest.approx(0.4),
+                                      "untested": 1}
+    assert out["yaw_ratio"] is None
+    assert out["texts"] == ["EKF3 IMU0 is using external nav data"]

@@ -135,7 +135,7 @@ def _statuses(reader, topic: str) -> list[tuple[int, str, dict[str, str]]]:
     return out
 
 
-def _estimator_summary(statuses: list[tuple[int, str, dict[str, str]]], start_ns: int,
+def estimator_summary(statuses: list[tuple[int, str, dict[str, str]]], start_ns: int,
                        end_ns: int) -> dict[str, Any]:
     """Fraction of the EKF's status reports in the window that say it fuses the mocap, its
     position test ratios (mean, max) and the EKF's text messages of the whole run."""
@@ -146,8 +146,9 @@ def _estimator_summary(statuses: list[tuple[int, str, dict[str, str]]], start_ns
                                      / len(reports)) if reports else None
     for key in ("pos_horiz_ratio", "pos_vert_ratio", "yaw_ratio"):
         values = np.array([float(v[key]) for v in reports]) if reports else np.array([])
-        out[key] = ({"mean": float(values.mean()), "max": float(values.max())}
-                    if values.size else None)
+        finite = values[np.isfinite(values)]  # PX4 reports NaN for a ratio it did not test
+        out[key] = ({"mean": float(finite.mean()), "max": float(finite.max()),
+                     "untested": int(values.size - finite.size)} if finite.size else None)
     return out
 
 
@@ -175,7 +176,7 @@ def truth_metrics(bag: Path, record: FlightRecord, plan: SitlPlan) -> dict[str, 
     * ``estimate_mean_error_m`` / ``estimate_hold_mean_error_m`` — mean |p̂ − p| per axis of
       the autopilot's estimate (``vehicle/odom``, at its receipt stamps) against the truth,
       from the hand-over to the landing start / over the hold;
-    * ``estimator`` — :func:`_estimator_summary` over the same window.
+    * ``estimator`` — :func:`estimator_summary` over the same window.
     """
     from rosbags.highlevel import AnyReader
 
@@ -195,7 +196,7 @@ def truth_metrics(bag: Path, record: FlightRecord, plan: SitlPlan) -> dict[str, 
         else np.array([], dtype=int)
     if engaged.size == 0:
         return {**out, "estimate_mean_error_m": None, "estimate_hold_mean_error_m": None,
-                "estimator": _estimator_summary(statuses, 0, 0)}
+                "estimator": estimator_summary(statuses, 0, 0)}
     start_ns = int(record.stamp_ns[engaged[0]])
     end_ns = start_ns + int((plan.takeoff_s + plan.mission_s) * 1e9)
     e = est_m - truth_at(est_ns, truth_ns, truth_m)
@@ -210,7 +211,7 @@ def truth_metrics(bag: Path, record: FlightRecord, plan: SitlPlan) -> dict[str, 
         out["estimate_hold_mean_error_m"] = _mean_abs(e[in_hold])
     else:
         out["estimate_hold_mean_error_m"] = None
-    out["estimator"] = _estimator_summary(statuses, start_ns, end_ns)
+    out["estimator"] = estimator_summary(statuses, start_ns, end_ns)
     return out
 
 

@@ -361,11 +361,10 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
     recorded = {**SITL_TOPICS, **(MOCAP_TOPICS if on_mocap else {})}
     topics = "[" + ",".join(f"'{t}'" for t in recorded) + "]"
     types = "[" + ",".join(f"'{t}'" for t in recorded.values()) + "]"
-    best_effort = "['vehicle/odom','odom']" if on_mocap else "['vehicle/odom']"
     processes = {"sitl": _start(argv, dict(env, **extra), workdir, logs / "sitl.log")}
     processes["recorder"] = _node("recorder", ["-p", f"output:={bag}", "-p", f"topics:={topics}",
                                                "-p", f"types:={types}",
-                                               "-p", f"best_effort_topics:={best_effort}"],
+                                               "-p", "best_effort_topics:=['vehicle/odom']"],
                                   env, run_dir, logs / "recorder.log")
     if on_mocap:
         processes["vicon"] = _start(

@@ -7,7 +7,8 @@ simulator's ground truth (:mod:`.ground_truth`) at ``truth_rate_hz`` and for the
 (:mod:`.estimator_status`) at ``estimator_rate_hz`` (again every second until they flow), and
 publishes, ``rate_hz`` times a second (:mod:`.vicon` for the model):
 
-* ``odom`` (nav_msgs/Odometry, sensor-data QoS; ``world`` ENU = where the vehicle stood when the
+* ``odom`` (nav_msgs/Odometry, reliable, so the recorder loses none — the controller's and the
+  bridge's best-effort subscriptions match it too; ``world`` ENU = where the vehicle stood when the
   first truth sample came, ``base_link`` FLU) — the noisy measurement captured ``latency_s``
   ago, stamped with that capture time: the bridge forwards it as mocap, the controller flies
   on it. Withheld while a scheduled ``dropout`` is on;
@@ -43,7 +44,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
 
 from ..bag.topics import BODY_FRAME, WORLD_FRAME
 from ..nodes.conversions import time_msg
@@ -126,7 +126,7 @@ class ViconNode(Node):
         self._controller = {"phase": "", "mission_t_s": "0"}
         self.counts = {"truth": 0, "truth_published": 0, "published": 0, "withheld": 0,
                        "estimator": 0}
-        self._odom_pub = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
+        self._odom_pub = self.create_publisher(Odometry, "odom", 50)
         self._truth_pub = self.create_publisher(Odometry, "vicon/truth", 50)
         self._estimator_pub = self.create_publisher(DiagnosticStatus, "vicon/estimator", 50)
         self._state_pub = self.create_publisher(DiagnosticStatus, "vicon/state", 10)

@@ -5,7 +5,10 @@
 # not remapped to vehicle/odom, which stays PX4's estimate and is recorded against the truth).
 mavlink_bridge:
   ros__parameters:
-    mocap: {enabled: true, message: odometry, frame: local_frd, rate_hz: 100.0}
+    # local_ned: the simulated room's axes are true ENU (the truth's), so its yaw is a heading;
+    # with local_frd EKF2 stayed in constant-position mode on the ground, without a heading
+    # ("Preflight Fail: heading estimate not stable"), arming refused for > 1 min
+    mocap: {enabled: true, message: odometry, frame: local_ned, rate_hz: 100.0}
 controller:
   ros__parameters:
     odom_timeout_s: 0.5                 # Vicon at 100 Hz; a longer gap is the node's failsafe
