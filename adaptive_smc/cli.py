@@ -109,6 +109,7 @@ def _load_cases(prog: str, files: Sequence[str] | None, formulation: str | None)
 def cmd_experiment(args: argparse.Namespace) -> int:
     """Run the paper's experiment headless (brief §6)."""
     from .analysis.summary import format_table
+    from .sim.executors import ClusterError
     from .sim.experiment import OutputError, run_experiment
 
     prog = "adaptive-smc experiment"
@@ -119,8 +120,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
           + f" -> {out}", file=sys.stderr)
     try:
         result = run_experiment(cases, args.flights, out, seed=args.seed,
-                                progress=_Progress(), workers=args.workers)
-    except OutputError as exc:
+                                progress=_Progress(), workers=args.workers,
+                                cluster=args.cluster)
+    except (OutputError, ClusterError) as exc:
         return _fail(prog, str(exc))
     baseline = "case2_wall_nonadaptive" if "case2_wall_nonadaptive" in result.summary["cases"] \
         else None
@@ -248,11 +250,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """Fly every controller × scenario × N flights and write the comparison table."""
     from .analysis.comparison import format_comparison
     from .sim.compare import RESULT_FILE, CompareSettings, compare
+    from .sim.executors import ClusterError
     from .sim.experiment import OutputError
 
     prog = "adaptive-smc compare"
     settings = CompareSettings(flights=args.flights, seed=args.seed,
                                duration_scale=args.duration_scale, jobs=args.jobs,
+                               cluster=args.cluster,
                                **{k: tuple(dict.fromkeys(v)) for k, v in
                                   (("controllers", args.controllers),
                                    ("scenarios", args.scenarios)) if v})
@@ -262,7 +266,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
           file=sys.stderr)
     try:
         doc = compare(settings, out, progress=_Progress())
-    except OutputError as exc:
+    except (OutputError, ClusterError) as exc:
         return _fail(prog, str(exc))
     print(format_comparison(doc["results"]))
     print(f"simulated {doc['sim_time_s']:.0f} s of flight in {doc['wall_time_s']:.1f} s wall "
@@ -304,7 +308,12 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--formulation", choices=("paper", "cascaded"),
                      help="override the cases' controller formulation (docs/control-law.md)")
     exp.add_argument("--workers", type=_int_in(1, 16, "processes"), default=2, metavar="K",
-                     help="processes for writing bags (default 2)")
+                     help="local processes flying the batches and writing the bags "
+                          "(default 2; 1 = all in this process)")
+    exp.add_argument("--cluster", metavar="ADDRESS",
+                     help="fly the batches on an existing Dask scheduler, e.g. "
+                          "tcp://10.0.0.5:8786 (results identical to the local run; bags are "
+                          "still written here); docs/design.md")
     exp.set_defaults(func=cmd_experiment)
 
     ana = sub.add_parser(
@@ -420,6 +429,9 @@ def _add_compare_parser(sub) -> None:
                                        "use the seeds after the evaluation ones")
     com.add_argument("--jobs", type=_int_in(1, 64, "processes"), default=2, metavar="J",
                      help="worker processes (default 2: both cores of the reference machine)")
+    com.add_argument("--cluster", metavar="ADDRESS",
+                     help="fly on an existing Dask scheduler instead, e.g. tcp://10.0.0.5:8786 "
+                          "(results identical to the local run); docs/design.md")
     com.add_argument("--controllers", nargs="+", choices=tuple(names["controllers"]),
                      metavar="NAME", help="controllers to fly, in table order (default: all; "
                                           "see below)")

@@ -33,17 +33,18 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..analysis.analyze import pool_context, write_summary_json
+from ..analysis.analyze import write_summary_json
 from ..analysis.comparison import flight_row, format_comparison, summarize_cell
 from ..core.controllers.asmc import ControllerParams
 from .batch import FlightSpec, simulate_batch
 from .controllers import TRAINING_FLIGHTS, controllers
+from .executors import flight_executor
 from .experiment import prepare_output
 from .scenarios import scenarios
 
@@ -69,6 +70,7 @@ class CompareSettings:
             smoke runs; the references are not compressed).
         controllers, scenarios: names, in table order (default: all).
         jobs: worker processes (1: in this process).
+        cluster: address of a Dask scheduler to run on instead (:mod:`.executors`).
     """
 
     flights: int = 12
@@ -77,6 +79,7 @@ class CompareSettings:
     controllers: tuple[str, ...] = field(default_factory=lambda: tuple(controllers()))
     scenarios: tuple[str, ...] = field(default_factory=lambda: tuple(scenarios()))
     jobs: int = 2
+    cluster: str | None = None
 
     @property
     def training_seeds(self) -> list[int]:
@@ -160,31 +163,22 @@ def fly_task(task: Task) -> list[dict]:
 
 
 class _Runner:
-    """Runs tasks serially or in a process pool, submitting follow-up tasks as they unlock."""
+    """Runs tasks on an executor (:mod:`.executors`), submitting follow-up tasks as they
+    unlock."""
 
-    def __init__(self, jobs: int, on_done: Callable[[Task, list[dict]], list[Task]]) -> None:
-        self._jobs = jobs
+    def __init__(self, executor: Executor,
+                 on_done: Callable[[Task, list[dict]], list[Task]]) -> None:
+        self._executor = executor
         self._on_done = on_done
 
     def run(self, tasks: list[Task]) -> None:
-        if self._jobs <= 1:
-            queue = list(tasks)
-            while queue:
-                task = queue.pop(0)
-                queue += self._on_done(task, fly_task(task))
-            return
-        with ProcessPoolExecutor(max_workers=self._jobs, mp_context=pool_context()) as pool:
-            pending: dict[Future, Task] = {pool.submit(fly_task, t): t for t in tasks}
-            try:
-                while pending:
-                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        task = pending.pop(future)
-                        for follow in self._on_done(task, future.result()):
-                            pending[pool.submit(fly_task, follow)] = follow
-            except BaseException:
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
+        pending: dict[Future, Task] = {self._executor.submit(fly_task, t): t for t in tasks}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                task = pending.pop(future)
+                for follow in self._on_done(task, future.result()):
+                    pending[self._executor.submit(fly_task, follow)] = follow
 
 
 def run_compare(settings: CompareSettings, progress: Progress | None = None) -> dict:
@@ -237,7 +231,8 @@ def run_compare(settings: CompareSettings, progress: Progress | None = None) -> 
 
     if progress is not None:
         progress("simulate", 0.0)
-    _Runner(settings.jobs, on_done).run(tasks)
+    with flight_executor(settings.jobs, settings.cluster) as executor:
+        _Runner(executor, on_done).run(tasks)
     sim_time_s = sum(duration[s] for s, _ in rows) * settings.flights + sum(
         duration[s] * len(w) for (s, _), w in learned.items())
     return {

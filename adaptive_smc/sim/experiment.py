@@ -9,10 +9,11 @@ and ``summary.json`` last — its presence means the run completed.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from ..bag import write_flight_bag
 from ..flight_record import FlightRecord
 from ..params.case_file import FlightCase
 from .batch import FlightSpec, simulate_batch
+from .executors import flight_executor
 
 Progress = Callable[[str, float], None]
 """progress(stage, fraction 0…1)."""
@@ -99,8 +101,17 @@ def bag_path(out_dir: Path, record: FlightRecord) -> Path:
 
 
 def run_experiment(cases: list[FlightCase], flights: int, out_dir: Path, seed: int = 0,
-                   progress: Progress | None = None, workers: int = 2) -> ExperimentResult:
-    """Simulate, record, summarise and plot the experiment (see the module docstring)."""
+                   progress: Progress | None = None, workers: int = 2,
+                   cluster: str | None = None) -> ExperimentResult:
+    """Simulate, record, summarise and plot the experiment (see the module docstring).
+
+    The batches fly on ``workers`` local processes, or on the Dask scheduler at ``cluster``
+    (:mod:`.executors`); the bags are written by the local processes either way (they belong
+    on this machine), while this process summarises and plots.
+
+    Raises:
+        ClusterError: ``cluster`` cannot be used.
+    """
     started = time.perf_counter()
     prepare_output(out_dir)
     specs = flight_specs(cases, flights, seed)
@@ -109,34 +120,36 @@ def run_experiment(cases: list[FlightCase], flights: int, out_dir: Path, seed: i
     for index, spec in enumerate(specs):
         groups.setdefault(_batch_key(spec, durations[spec.case]), []).append(index)
     records: list[FlightRecord | None] = [None] * len(specs)
-    done_flights = 0
-    for key, indices in groups.items():
-        batch = [specs[i] for i in indices]
-
-        def report(fraction: float, before: int = done_flights, size: int = len(batch)) -> None:
+    with contextlib.ExitStack() as stack:
+        local = stack.enter_context(flight_executor(workers))
+        remote = (local if cluster is None
+                  else stack.enter_context(flight_executor(workers, cluster)))
+        if progress is not None:
+            progress("simulate", 0.0)
+        batches = {remote.submit(simulate_batch, [specs[i] for i in indices], key[-1]): indices
+                   for key, indices in groups.items()}
+        bags: list[Future] = []
+        done_flights = 0
+        for future in as_completed(batches):
+            indices = batches[future]
+            for i, record in zip(indices, future.result().records):
+                records[i] = record
+                bags.append(local.submit(_write_bag, (bag_path(out_dir, record), record)))
+            done_flights += len(indices)
             if progress is not None:
-                progress("simulate", (before + fraction * size) / len(specs))
-
-        result = simulate_batch(batch, key[-1], progress=report)
-        for i, record in zip(indices, result.records):
-            records[i] = record
-        done_flights += len(batch)
-    flown = [r for r in records if r is not None]
-
-    # Bags in worker processes while this process summarises and plots (overlapped).
-    jobs = [(bag_path(out_dir, r), r) for r in flown]
-    with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
-        futures = [pool.submit(_write_bag, job) for job in jobs]
+                progress("simulate", done_flights / len(specs))
+        flown = [r for r in records if r is not None]
+        # the bags are written meanwhile, in the local worker processes
         summary = summarize_cases(cases, flown)
         if progress is not None:
             progress("figures", 0.0)
         plot_all(flown, summary, out_dir)
         if progress is not None:
             progress("figures", 1.0)
-        for n, future in enumerate(futures, start=1):
+        for n, future in enumerate(bags, start=1):
             future.result()
             if progress is not None:
-                progress("write bags", n / len(jobs))
+                progress("write bags", n / len(bags))
     summary["wall_time_s"] = round(time.perf_counter() - started, 3)
     summary["sim_time_s"] = round(sum(durations[s.case] for s in specs), 3)
     summary["seed"] = seed
