@@ -2,14 +2,14 @@
 
 The numbers (:class:`ViconModel` defaults):
 
-* position noise σ = 0.3 mm per axis, white — Merriaux et al., "A Study of Vicon System
-  Positioning Performance", Sensors 17(7):1591, 2017, measured a static Vicon T40S system's
-  position jitter in the 0.1–0.5 mm range and dynamic errors below 2 mm;
-* attitude noise σ = 0.1° (1.75 mrad) per axis, a small rotation — the same study's order of
-  a marker set's orientation jitter for a ~0.3 m marker baseline;
-* latency 5 ms — Vicon's capture-to-output latency at 100 Hz is a few milliseconds (camera
-  exposure and centroiding, reconstruction in Vicon Tracker, network); the sample is stamped
-  with its capture time and delivered that much later;
+* position noise σ = 0.3 mm per axis, white — sub-millimetre static jitter and errors of
+  about 2 mm in motion (Merriaux et al., "A Study of Vicon System Positioning Performance",
+  Sensors 17(7):1591, 2017);
+* attitude noise σ = 0.1° (1.75 mrad) per axis, a small rotation — our choice, of the order a
+  rigid body of a few markers gives at that position noise;
+* latency 5 ms — our choice for "a few milliseconds" from capture to output at 100 Hz (camera
+  exposure and centroiding, reconstruction, network); the sample is stamped with its capture
+  time and delivered that much later;
 * velocity σ = 1 cm/s, body rates σ = 5 mrad/s: Vicon reports poses only; a mocap pipeline
   differentiates and low-passes them (raw 100 Hz differences of 0.3 mm noise would be
   √2·0.3 mm/10 ms ≈ 4 cm/s); our chosen, stated values — not a datasheet's;
