@@ -113,7 +113,7 @@ def ardupilot_defaults(binary: Path) -> Path | None:
 
 ARDUPILOT_HOME = (47.3977, 8.5456, 488.0)
 """ArduCopter SITL's ``--home`` (ETH Zurich; latitude, longitude [deg], altitude [m AMSL]),
-also the EKF origin the ``vicon`` process sets with ``mocap = truth`` (no GPS)."""
+also the EKF origin the bridge sets with ``mocap = truth`` (no GPS; sitl_ardupilot_mocap.yaml)."""
 
 
 def _ardupilot_command(binary: Path, workdir: Path, params: Path | None
@@ -315,15 +315,6 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
         rclpy.shutdown()
 
 
-def _vicon_origin_args(autopilot: str) -> list[str]:
-    """The EKF origin the ``vicon`` process sets (ArduPilot: its ``--home``; PX4 needs none)."""
-    if autopilot != "ardupilot":
-        return []
-    lat, lon, alt = ARDUPILOT_HOME
-    return ["-p", "ekf_origin.enabled:=true", "-p", f"ekf_origin.latitude_deg:={lat}",
-            "-p", f"ekf_origin.longitude_deg:={lon}", "-p", f"ekf_origin.altitude_m:={alt}"]
-
-
 def params_files(autopilot: SitlAutopilot, case: Path | None, mocap: str = "off") -> list[Path]:
     """The bridge + controller params files of a run, in layering order: the shipped
     ``sitl_<autopilot>.yaml``, its ``_mocap`` overlay with ``mocap = truth``, the case."""
@@ -369,7 +360,7 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
     if on_mocap:
         processes["vicon"] = _start(
             [sys.executable, "-m", "adaptive_smc.live.vicon_node", "--ros-args", "-p",
-             f"autopilot:={autopilot.name}", *_vicon_origin_args(autopilot.name),
+             f"autopilot:={autopilot.name}",
              *(vicon_args or [])], env, run_dir,
             logs / "vicon.log")
     processes["controller"] = _node(

@@ -18,14 +18,10 @@ publishes, ``rate_hz`` times a second (:mod:`.vicon` for the model):
   autopilot sends on this link, as key/values (flags, ``fusing_vision``, test ratios);
 * ``vicon/state`` (DiagnosticStatus, 2 Hz) — truth samples received (``truth``), published
   (``truth_published``), odometry published (``published``), samples withheld, whether a
-  dropout is on, whether the EKF origin is set.
+  dropout is on.
 
-With ``ekf_origin.enabled`` (ArduPilot: without GPS EKF3 has no origin, and ArduCopter's LAND
-then panics on an invalid home) it sends SET_GPS_GLOBAL_ORIGIN (``ekf_origin.latitude_deg``,
-``longitude_deg``, ``altitude_m``) and MAV_CMD_REQUEST_MESSAGE(GPS_GLOBAL_ORIGIN) every second
-until the autopilot reports GPS_GLOBAL_ORIGIN: EKF3 refuses an origin while its cores are not
-yet allocated (libraries/AP_NavEKF3/AP_NavEKF3.cpp ``NavEKF3::setOriginLLH``: ``if (!core)
-return false``), which is when the bridge sends its one-shot at link-up.
+The EKF origin a vehicle without GPS needs is the bridge's (``ekf_origin``: sent until the
+autopilot reports it, :mod:`adaptive_smc.mavlink.bridge.vehicle_commands`), not this process's.
 
 Parameters: ``autopilot`` (``ardupilot`` / ``px4``), ``url``, ``rate_hz``, ``latency_s``,
 ``position_noise_m``, ``attitude_noise_rad``, ``velocity_noise_mps``,
@@ -60,7 +56,6 @@ from .ground_truth import (
 from .vicon import Dropout, Measurement, ViconModel, exact, measure
 
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
-MAV_CMD_REQUEST_MESSAGE = 512
 DEFAULT_URLS = {"ardupilot": "tcp:127.0.0.1:5762", "px4": "udpin:127.0.0.1:19410"}
 UNWANTED = {"px4": ("HIL_ACTUATOR_CONTROLS",)}
 """Streams of the SITL's link switched off (interval −1) while heard: PX4's display link sends
@@ -114,11 +109,6 @@ class ViconNode(Node):
         self.rng = np.random.default_rng(int(self.declare_parameter("seed", 0).value))
         self.dropout = Dropout(float(self.declare_parameter("dropout.after_mission_s", 0.0).value),
                                float(self.declare_parameter("dropout.duration_s", 0.0).value))
-        self.ekf_origin = (
-            GeodeticOrigin(*(float(self.declare_parameter(f"ekf_origin.{name}", 0.0).value)
-                             for name in ("latitude_deg", "longitude_deg", "altitude_m")))
-            if self.declare_parameter("ekf_origin.enabled", False).value else None)
-        self.origin_set = False
         self._smoother = PositionSmoother(tau)
         self._history: deque[tuple[float, TruthState, np.ndarray]] = deque(maxlen=HISTORY)
         self._origin: GeodeticOrigin | None = None
@@ -187,12 +177,9 @@ class ViconNode(Node):
                 conn.mav.heartbeat_send(6, 8, 0, 0, 0)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
                 self._request_streams(conn, heard, REQUEST_PERIOD_S)
                 heard = {}
-                if self.ekf_origin is not None and not self.origin_set:
-                    self._send_origin(conn)
                 next_request = time.monotonic() + REQUEST_PERIOD_S
             try:
                 messages = self._pending(conn, [truth_name, status_name, "STATUSTEXT",
-                                                "GPS_GLOBAL_ORIGIN",
                                                 *UNWANTED.get(self.autopilot, ())])
             except OSError:
                 conn = self._connect()
@@ -205,9 +192,7 @@ class ViconNode(Node):
             for msg in messages:
                 kind = msg.get_type()
                 heard[kind] = heard.get(kind, 0) + 1
-                if kind == "GPS_GLOBAL_ORIGIN":
-                    self.origin_set = True
-                elif kind == status_name:
+                if kind == status_name:
                     self.counts["estimator"] += 1
                     self._estimator_pub.publish(status("estimator", estimator_values(msg)))
                 elif kind == "STATUSTEXT" and ("EKF" in msg.text
@@ -227,14 +212,6 @@ class ViconNode(Node):
         while (msg := conn.recv_match(type=types, blocking=False)) is not None:
             out.append(msg)
         return out
-
-    def _send_origin(self, conn) -> None:
-        """SET_GPS_GLOBAL_ORIGIN and a request for GPS_GLOBAL_ORIGIN (module docstring)."""
-        o = self.ekf_origin
-        conn.mav.set_gps_global_origin_send(1, round(o.latitude_deg * 1e7),
-                                            round(o.longitude_deg * 1e7),
-                                            round(o.altitude_m * 1000), int(time.time() * 1e6))
-        conn.mav.command_long_send(1, 1, MAV_CMD_REQUEST_MESSAGE, 0, 49, 0, 0, 0, 0, 0, 0)
 
     def _on_truth(self, msg) -> None:
         t_s = self.get_clock().now().nanoseconds * 1e-9
@@ -282,8 +259,7 @@ class ViconNode(Node):
         dropping = self.dropout.started_at_s is not None and \
             time.monotonic() < self.dropout.started_at_s + self.dropout.duration_s
         self._state_pub.publish(status("vicon", {**{k: str(v) for k, v in self.counts.items()},
-                                                 "dropout": str(dropping),
-                                                 "ekf_origin_set": str(self.origin_set)}))
+                                                 "dropout": str(dropping)}))
 
     def close(self) -> None:
         """Stop the MAVLink thread."""

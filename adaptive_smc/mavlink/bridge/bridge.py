@@ -515,6 +515,8 @@ class MavlinkBridge:
             return
         elif kind in ("COMMAND_ACK", "PARAM_VALUE"):
             self.commands.deliver(msg)
+        elif kind == "GPS_GLOBAL_ORIGIN":
+            self.commands.on_origin()
         elif kind == "TIMESYNC":
             self._send_if(lambda mav, _now: self.clock.on_message(msg, mav), now)
         elif kind == "ATTITUDE":
@@ -677,6 +679,8 @@ class MavlinkBridge:
         self._notify_engagement()
         while self._running:
             self._guarded("engagement", self._engage_tick)
+            if self._link_state == "up":
+                self._guarded("EKF origin", self.commands.keep_origin, time.monotonic())
             time.sleep(0.02)
 
     def _engage_tick(self) -> None:

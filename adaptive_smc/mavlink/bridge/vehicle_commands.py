@@ -11,7 +11,14 @@ The autopilots' rules before offboard control (docs/mavlink.md, "traps"):
   Thrust"): it is read, and set only when the configuration allows it;
 * PX4 switches to OFFBOARD only while a setpoint stream is running (PX4 user guide, "Offboard
   Mode": "must be already receiving a stream of target setpoints"): the stream must have run
-  ``offboard_stream_min_s``.
+  ``offboard_stream_min_s``;
+* ArduPilot's EKF3 drops an EKF origin that comes before its cores exist, and says nothing
+  (``libraries/AP_NavEKF3/AP_NavEKF3.cpp`` ``setOriginLLH``: ``if (!core) return false``; seen
+  on ArduCopter SITL: an origin sent at link-up was lost, and a LAND without one panicked the
+  SITL, "Location cannot be (0, 0, 0)"); it reports GPS_GLOBAL_ORIGIN once it has taken one
+  (``GCS_MAVLINK::set_ekf_origin``). So the origin is sent again every
+  :data:`ORIGIN_RESEND_S`, with a request for GPS_GLOBAL_ORIGIN (an origin set otherwise is
+  reported too), until the vehicle reports it.
 """
 
 from __future__ import annotations
@@ -30,6 +37,10 @@ from .commands import (
 )
 from .config import BridgeConfig
 
+ORIGIN_RESEND_S = 1.0
+"""The EKF origin is sent again this often until the vehicle reports GPS_GLOBAL_ORIGIN [s]."""
+MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN = 49
+MAV_CMD_REQUEST_MESSAGE = 512
 GUID_OPTIONS_THRUST_BIT = 8
 """ArduPilot GUID_OPTIONS bit 3: "SetAttitudeTarget interprets Thrust As Thrust"."""
 TELEMETRY_IDS = {"ATTITUDE": 30, "LOCAL_POSITION_NED": 32, "SYS_STATUS": 1, "ODOMETRY": 331,
@@ -66,6 +77,10 @@ class VehicleCommands:
         """Telemetry message → how its interval request was answered, when not ACCEPTED."""
         self.problems: dict[str, str] = {}
         """Standing reasons offboard control is not possible (for /diagnostics)."""
+        self.origin_reported = False
+        """The vehicle has reported its EKF origin (GPS_GLOBAL_ORIGIN) since the link came."""
+        self.origin_sent = 0
+        self._origin_sent_at = -float("inf")
 
     def deliver(self, msg) -> None:
         """A COMMAND_ACK or PARAM_VALUE from the vehicle (receiving thread)."""
@@ -84,11 +99,32 @@ class VehicleCommands:
                 self.refused.pop(name, None)
             else:
                 self.refused[name] = result.describe()
-        origin = self.config.ekf_origin
-        if origin.enabled:
-            self._link.send(self._link.mav.set_gps_global_origin_encode(
-                target[0], round(origin.latitude_deg * 1e7), round(origin.longitude_deg * 1e7),
-                round(origin.altitude_m * 1000), int(time.time() * 1e6)))
+        self.origin_reported, self._origin_sent_at = False, -float("inf")
+        self.keep_origin(time.monotonic())
+
+    def keep_origin(self, now: float) -> None:
+        """With ``ekf_origin.enabled``: SET_GPS_GLOBAL_ORIGIN and a request for
+        GPS_GLOBAL_ORIGIN, again every :data:`ORIGIN_RESEND_S` until the vehicle reports
+        its origin (module docstring)."""
+        origin, target = self.config.ekf_origin, self._vehicle()
+        if (not origin.enabled or self.origin_reported or target is None
+                or now - self._origin_sent_at < ORIGIN_RESEND_S):
+            return
+        self._origin_sent_at = now
+        self.origin_sent += 1
+        self._link.send(self._link.mav.set_gps_global_origin_encode(
+            target[0], round(origin.latitude_deg * 1e7), round(origin.longitude_deg * 1e7),
+            round(origin.altitude_m * 1000), int(time.time() * 1e6)))
+        self._link.send(self._link.mav.command_long_encode(
+            target[0], target[1], MAV_CMD_REQUEST_MESSAGE, 0,
+            MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, 0, 0, 0, 0, 0, 0))
+        self.problems["ekf_origin"] = (f"EKF origin sent {self.origin_sent}x, not reported "
+                                       "back (GPS_GLOBAL_ORIGIN) yet")
+
+    def on_origin(self) -> None:
+        """The vehicle reported GPS_GLOBAL_ORIGIN (receiving thread)."""
+        self.origin_reported = True
+        self.problems.pop("ekf_origin", None)
 
     def _command(self, command: int, params: tuple[float, ...]) -> CommandResult | str:
         target = self._vehicle()

@@ -96,6 +96,7 @@ MAV_MODE_FLAG_STABILIZE_ENABLED = 16
 RESULT_ACCEPTED, RESULT_TEMPORARILY_REJECTED, RESULT_DENIED = 0, 1, 2
 RESULT_UNSUPPORTED, RESULT_FAILED = 3, 4
 CMD_DO_SET_MODE, CMD_ARM_DISARM, CMD_SET_MESSAGE_INTERVAL = 176, 400, 511
+CMD_REQUEST_MESSAGE, MSG_ID_GPS_GLOBAL_ORIGIN = 512, 49
 MSG_ID_SET_MODE = 11
 MAV_SYS_STATUS_SENSOR_GPS = 0x20
 MOCAP_MESSAGES = frozenset({"ODOMETRY", "VISION_POSITION_ESTIMATE", "ATT_POS_MOCAP"})
@@ -134,6 +135,11 @@ class Rules:
         not_ready_texts: STATUSTEXTs of an arming refused before the estimator is ready.
         mocap_needs_origin: mocap is used only after an EKF origin (ArduPilot's EKF without
             GPS).
+        origin_after_ready: an EKF origin (SET_GPS_GLOBAL_ORIGIN) that comes before the boot's
+            "ready" is dropped without an answer — ArduPilot: EKF3's cores do not exist yet
+            (``AP_NavEKF3.cpp`` ``setOriginLLH``: ``if (!core) return false``; the double
+            assumes they exist by "ArduPilot Ready"); a taken one is reported
+            (GPS_GLOBAL_ORIGIN), as is an existing one on MAV_CMD_REQUEST_MESSAGE(49).
         boot: the boot texts (:mod:`.boot`).
         resets_mode_at_boot: back into ``boot_mode`` once, ``mode_reset_s`` after the boot's
             "ready" (ArduCopter re-reading its mode switch).
@@ -158,6 +164,7 @@ class Rules:
     set_mode_ack_command: int
     not_ready_texts: tuple[str, ...]
     mocap_needs_origin: bool
+    origin_after_ready: bool
     boot: BootRules
     resets_mode_at_boot: bool
     land_detector: LandDetectorRules
@@ -176,6 +183,7 @@ RULES = {
         arm_refused=RESULT_FAILED, mode_refused=RESULT_FAILED, interval_refused=RESULT_DENIED,
         set_mode_ack_command=MSG_ID_SET_MODE,
         not_ready_texts=ARDUPILOT_BOOT.not_ready_texts, mocap_needs_origin=True,
+        origin_after_ready=True,
         boot=ARDUPILOT_BOOT, resets_mode_at_boot=True, land_detector=ARDUPILOT_LAND_DETECTOR,
         disarm_delay_params=("DISARM_DELAY", "DISARM_DELAY"),
         disarm_texts=("Disarming motors", "Disarming motors"), flight_texts=None,
@@ -189,7 +197,8 @@ RULES = {
         interval_refused=RESULT_FAILED, set_mode_ack_command=CMD_DO_SET_MODE,
         not_ready_texts=(*PX4_BOOT.not_ready_texts,
                          "Arming denied: resolve system health failures first"),
-        mocap_needs_origin=False, boot=PX4_BOOT, resets_mode_at_boot=False,
+        mocap_needs_origin=False, origin_after_ready=False, boot=PX4_BOOT,
+        resets_mode_at_boot=False,
         land_detector=PX4_LAND_DETECTOR,
         disarm_delay_params=("COM_DISARM_PRFLT", "COM_DISARM_LAND"),
         disarm_texts=("Disarmed by auto preflight disarming", "Disarmed by landing"),
@@ -238,6 +247,8 @@ class SimulatedAutopilot:
         self.counters = SetpointCounters()
         self.mocap_ignored = 0
         """Mocap messages ignored because ArduPilot's EKF has no origin yet."""
+        self.origins_dropped = 0
+        """EKF origins dropped because they came too early (``origin_after_ready``)."""
         self.timesync = AutopilotTimesync(profile.name, params.system_id)
         self.vision = ExternalVision(profile.name, self.timesync, self.onboard)
         self._link = link
@@ -375,6 +386,8 @@ class SimulatedAutopilot:
                 "setpoints_received": str(c.received), "setpoints_used": str(c.used),
                 "setpoints_dropped": str(c.dropped), "setpoints_rejected": str(c.rejected),
                 "mocap_ignored": str(self.mocap_ignored), **self.vision.status(),
+                "ekf_origin": str(self._origin is not None),
+                "origins_dropped": str(self.origins_dropped),
                 "link_accepted": str(link.accepted), "link_bad_data": str(link.bad_data),
                 "link_signature_rejected": str(link.signature_rejected)}
 
@@ -623,6 +636,9 @@ class SimulatedAutopilot:
             ok = (self._schedule.set_interval(int(msg.param1), msg.param2)
                   or self.timesync.set_interval(int(msg.param1), msg.param2))
             self._ack(msg, command, RESULT_ACCEPTED if ok else self.rules.interval_refused)
+        elif command == CMD_REQUEST_MESSAGE and round(msg.param1) == MSG_ID_GPS_GLOBAL_ORIGIN:
+            self._ack(msg, command, RESULT_ACCEPTED)
+            self._report_origin()
         else:
             self._ack(msg, command, RESULT_UNSUPPORTED)
 
@@ -723,11 +739,18 @@ class SimulatedAutopilot:
         if self.vision.on_sample(int(stamp_us), self._boot_ns(now) // 1000):
             self._mocap_at_s = now
 
-    def _set_origin(self, msg, _now: float) -> None:
+    def _set_origin(self, msg, now: float) -> None:
+        if self.rules.origin_after_ready and self._uptime(now) < self.params.boot_ready_s:
+            self.origins_dropped += 1
+            return
         if self._origin is None:
             self._origin = (msg.latitude, msg.longitude, msg.altitude)
-        lat, lon, alt = self._origin
-        self._outbox.append(self._link.mav.gps_global_origin_encode(lat, lon, alt))
+        self._report_origin()
+
+    def _report_origin(self) -> None:
+        """GPS_GLOBAL_ORIGIN, if the estimator has an origin."""
+        if self._origin is not None:
+            self._outbox.append(self._link.mav.gps_global_origin_encode(*self._origin))
 
     def _param_value(self, name: str):
         param = self.onboard.find(name)
