@@ -292,6 +292,7 @@ class ControllerNode(Node):
         where = ""
         if self._plan_params is not None:
             self._plan = FlightPlan(self._plan_params, self._trajectory)
+            self._ctrl.adapting = False  # frozen on the ground until the plan says airborne
             if self._last_pose is not None:
                 self._plan.start(*self._last_pose)
                 where = " from " + ", ".join(f"{v:.2f}" for v in self._last_pose[0]) + " m"
