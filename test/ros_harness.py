@@ -101,6 +101,10 @@ def restore_environment(saved: Mapping[str, str | None]) -> None:
             os.environ[key] = value
 
 
+SERVICE_RESEND_S = 10.0
+"""A service request unanswered this long is sent again (:meth:`RosClient.call`) [s]."""
+
+
 def wait_until(condition: Callable[[], T], timeout_s: float, what: str,
                interval_s: float = 0.02) -> T:
     """Poll ``condition`` until it returns something truthy; return that.
@@ -423,12 +427,18 @@ class RosClient:
         deadline = time.monotonic() + timeout_s
         if not client.wait_for_service(timeout_sec=timeout_s):
             raise AssertionError(f"service {service} not available within {timeout_s:g} s")
-        done = threading.Event()
-        future = client.call_async(srv_type.Request() if request is None else request)
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(max(0.1, deadline - time.monotonic())):
-            raise AssertionError(f"service {service} did not answer within {timeout_s:g} s")
-        return future.result()
+        while True:  # a request sent before the server matched our response reader is
+            # answered into the void (seen once in a full CI run: no answer in 60 s although
+            # the service was there): after SERVICE_RESEND_S without an answer, ask again
+            done = threading.Event()
+            future = client.call_async(srv_type.Request() if request is None else request)
+            future.add_done_callback(lambda _f, d=done: d.set())
+            remaining = deadline - time.monotonic()
+            if done.wait(max(0.1, min(SERVICE_RESEND_S, remaining))):
+                return future.result()
+            client.remove_pending_request(future)
+            if time.monotonic() >= deadline:
+                raise AssertionError(f"service {service} did not answer within {timeout_s:g} s")
 
     def trigger(self, service: str, timeout_s: float = START_TIMEOUT_S) -> Any:
         """Call a ``std_srvs/Trigger`` service; the response (``success``, ``message``)."""
