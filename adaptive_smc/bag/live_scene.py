@@ -34,6 +34,10 @@ from adaptive_smc.bag.topics import (
 #: (topic, log time [ns], serialised message) to write.
 Entry = tuple[str, int, bytes]
 
+STATIC_PERIOD_S = 1.0
+"""A live publisher re-sends the static scene at most this often [s] (:meth:`LiveScene.
+static_due`)."""
+
 #: The scene's inputs: flight topic -> the :class:`LiveScene` method that takes its messages.
 SCENE_INPUTS = {"/odom": "on_odometry", "/controller/reference": "on_reference",
                 "/controller/disturbance_estimate": "on_estimate",
@@ -83,6 +87,7 @@ class LiveScene:
         self._slot = -1
         self._path: list[np.ndarray] = []
         self._path_slot = -1
+        self._static_sent_s = -float("inf")
         self.wall: scene.Wall | None = None
         """The wall to draw: from the flight info's ``meta["wall"]``, or set directly."""
 
@@ -141,6 +146,16 @@ class LiveScene:
         received, makes."""
         msg = TYPESTORE.deserialize_cdr(bytes(data), _INPUT_TYPES[known])
         return getattr(self, SCENE_INPUTS[known])(log_ns, msg)
+
+    def static_due(self, now_s: float) -> Entry | None:
+        """For a live publisher: :meth:`static` at most once per :data:`STATIC_PERIOD_S` of
+        ``now_s`` (a monotonic clock [s]; the reference path grows), else None."""
+        if now_s - self._static_sent_s < STATIC_PERIOD_S:
+            return None
+        entry = self.static()
+        if entry is not None:
+            self._static_sent_s = now_s
+        return entry
 
     def static(self) -> Entry | None:
         """The static scene (ground, wall, reference path) at the first odometry's log time,

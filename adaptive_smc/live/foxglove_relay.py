@@ -26,9 +26,6 @@ from ..bag.live_scene import SCENE_OUTPUTS, LiveScene, scene_input
 from ..bag.topics import TYPESTORE, table_topic
 from ..nodes.recorder import message_class
 
-STATIC_PERIOD_S = 1.0
-"""The static scene is re-sent at most this often [s] (its reference path grows)."""
-
 
 def _channel(topic: str, msgtype: str) -> foxglove.Channel:
     """A channel carrying ROS 2 CDR messages of ``msgtype`` (schema: its ``ros2msg`` text)."""
@@ -53,7 +50,6 @@ class FoxgloveRelay:
                                             port=port)
         self.port = self.server.port
         self._scene = LiveScene()
-        self._static_sent = 0.0
         self._scene_channels = {topic: _channel(topic, msgtype)
                                 for topic, msgtype in SCENE_OUTPUTS}
         for topic, msgtype in topics:
@@ -72,10 +68,7 @@ class FoxgloveRelay:
             return
         for topic, entry_log_ns, message in self._scene.feed(known, log_ns, data):
             self._scene_channels[topic].log(message, log_time=entry_log_ns)
-        now = time.monotonic()
-        if now - self._static_sent >= STATIC_PERIOD_S and \
-                (static := self._scene.static()) is not None:
-            self._static_sent = now
+        if (static := self._scene.static_due(time.monotonic())) is not None:
             topic, _, message = static
             self._scene_channels[topic].log(message, log_time=log_ns)
 

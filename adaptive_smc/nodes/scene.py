@@ -31,8 +31,6 @@ from .recorder import KNOWN_TYPES, message_class
 from .ros_params import declare
 from .runner import run
 
-STATIC_PERIOD_S = 1.0
-"""The latched static scene is re-sent at most this often [s]."""
 PARAMS = {
     "wall.enabled": (False, ParamSpec("draw the wall")),
     "wall.point_m": ((0.8, 0.0), ParamSpec("a point (x, y) of the wall plane, world ENU [m]",
@@ -60,7 +58,6 @@ class SceneNode(Node):
         self._scene = LiveScene()
         if values["wall.enabled"]:
             self._scene.wall = Wall(tuple(values["wall.point_m"]), tuple(values["wall.normal"]))
-        self._static_sent = 0.0
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              reliability=ReliabilityPolicy.RELIABLE)
         self._publishers = {MARKERS_TOPIC: self.create_publisher(MarkerArray, MARKERS_TOPIC, 10),
@@ -87,10 +84,7 @@ class SceneNode(Node):
         for topic, _, message in self._scene.feed(known, log_ns, data):
             if topic in self._publishers:
                 self._publishers[topic].publish(message)
-        now = time.monotonic()
-        if now - self._static_sent >= STATIC_PERIOD_S and \
-                (static := self._scene.static()) is not None:
-            self._static_sent = now
+        if (static := self._scene.static_due(time.monotonic())) is not None:
             self._publishers[STATIC_MARKERS_TOPIC].publish(static[2])
 
 
