@@ -28,6 +28,7 @@ from adaptive_smc.bag.topics import (
     TF_MSGTYPE,
     TF_TOPIC,
     TYPESTORE,
+    is_odometry,
     table_topic,
 )
 
@@ -57,7 +58,7 @@ def scene_input(topic: str, msgtype: str) -> str | None:
 
 def has_odometry(topics) -> bool:
     """Whether the odometry, which the scene is built around, is among ``topics``."""
-    return any(table_topic(topic, ("/odom",)) is not None for topic in topics)
+    return any(is_odometry(topic) for topic in topics)
 
 
 def _stamp_ns(header) -> int:

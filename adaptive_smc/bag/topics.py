@@ -153,3 +153,9 @@ def table_topic(topic: str, table) -> str | None:
         if name == relative or name.endswith("/" + relative):
             return known
     return None
+
+
+def is_odometry(topic: str) -> bool:
+    """Whether ``topic`` is the flight's ``/odom`` (relative to any namespace; published with
+    sensor-data QoS)."""
+    return table_topic(topic, (ODOM.topic,)) is not None

@@ -23,7 +23,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from ..bag.live_scene import SCENE_OUTPUTS, LiveScene, scene_input
-from ..bag.topics import TYPESTORE, table_topic
+from ..bag.topics import TYPESTORE, is_odometry
 from ..nodes.recorder import message_class
 
 
@@ -54,7 +54,7 @@ class FoxgloveRelay:
                                 for topic, msgtype in SCENE_OUTPUTS}
         for topic, msgtype in topics:
             name = node.resolve_topic_name(topic)
-            best_effort = table_topic(name, ("/odom",)) is not None
+            best_effort = is_odometry(name)
             qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
                              else ReliabilityPolicy.RELIABLE)
             node.create_subscription(message_class(msgtype), topic,

@@ -63,6 +63,7 @@ from ..bag.topics import (
     INFO_TOPIC,
     RECORDED_TOPICS,
     TYPESTORE,
+    is_odometry,
     offered_qos_of,
     table_topic,
 )
@@ -210,7 +211,7 @@ class RecorderNode(Node):
         # odom last: a plant that starts once its odom has subscribers (start.odom_subscribers)
         # then finds every other subscription of this recorder already created.
         subscriptions = sorted(zip(topics, resolved, classes, connections),
-                               key=lambda entry: table_topic(entry[0], ("/odom",)) is not None)
+                               key=lambda entry: is_odometry(entry[0]))
         for topic, name, cls, connection in subscriptions:
             self.create_subscription(cls, topic, partial(self._on_message, connection),
                                      qos(name), raw=True)

@@ -25,7 +25,7 @@ from visualization_msgs.msg import MarkerArray
 
 from ..bag.live_scene import SCENE_INPUTS, LiveScene
 from ..bag.scene import Wall
-from ..bag.topics import MARKERS_TOPIC, STATIC_MARKERS_TOPIC, TF_TOPIC, table_topic
+from ..bag.topics import MARKERS_TOPIC, STATIC_MARKERS_TOPIC, TF_TOPIC, is_odometry
 from ..params.schema import ParamSpec
 from .recorder import KNOWN_TYPES, message_class
 from .ros_params import declare
@@ -74,7 +74,7 @@ class SceneNode(Node):
             if known.startswith("/adaptive_smc"):
                 continue  # the flight info: bags only
             topic = known.lstrip("/")
-            qos = qos_profile_sensor_data if table_topic(topic, ("/odom",)) else 10
+            qos = qos_profile_sensor_data if is_odometry(topic) else 10
             self.create_subscription(message_class(KNOWN_TYPES[known]), topic,
                                      partial(self._on_message, known), qos, raw=True)
         self.get_logger().info("scene: " + ", ".join(sorted(self._publishers)))
