@@ -129,6 +129,11 @@ def ev(runner: DoubleRunner) -> dict[str, str]:
     return runner.double.status()
 
 
+def received(runner: DoubleRunner) -> int:
+    """Mocap samples the double has taken so far."""
+    return int(ev(runner)["ev_received"])
+
+
 def test_px4_fuses_mocap_at_its_stamp_once_synced_and_rejects_samples_too_old():
     """With our answers PX4's offset converges and the 60 ms mocap latency is compensated;
     samples older than the EKF2 horizon + 100 ms are then rejected and the position source
@@ -163,7 +168,7 @@ def test_px4_ev_delay_too_fast_and_too_new_samples_follow_its_buffer():
         # 10 ms latency + 50 ms EKF2_EV_DELAY + 5 ms half period + transport
         assert 0.064 < float(ev(runner)["ev_mean_lag_s"]) < 0.100
         time.sleep(0.1)
-        before = int(ev(runner)["ev_too_fast"])
+        before = ev(runner)
         for k in range(5):  # two samples 1 ms apart: closer than 200 ms / 19
             now = time.time_ns()
             for stamp in (now - 20_000_000, now - 19_000_000):
@@ -171,9 +176,12 @@ def test_px4_ev_delay_too_fast_and_too_new_samples_follow_its_buffer():
                     stamp // 1000, 20, 12, 0, 0, -0.1, [1, 0, 0, 0], 0, 0, 0, 0, 0, 0,
                     [float("nan")] + [0.0] * 20, [float("nan")] + [0.0] * 20, k, 2, 100))
             time.sleep(0.05)
-        time.sleep(0.2)
+        # the double's thread takes the ten in its own time (the third clean-clone CI run read
+        # the counters 0.2 s after sending and found only 4 pairs taken)
+        wait_until(lambda: received(runner) - int(before["ev_received"]) >= 10, 10.0,
+                   "the double took the ten samples")
         status = ev(runner)
-        assert int(status["ev_too_fast"]) - before == 5, status
+        assert int(status["ev_too_fast"]) - int(before["ev_too_fast"]) == 5, status
         fused = int(status["ev_fused"])
         stream_mocap(bridge, 0.6, latency_s=-1.0)  # a sender clock 1 s ahead: never reached
         status = ev(runner)
