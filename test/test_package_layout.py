@@ -44,6 +44,7 @@ ROS_EXEC_DEPENDS = (
 # Python libraries, as rosdep keys (docs/install.md says how they were checked).
 PYTHON_EXEC_DEPENDS = (
     "python3-numpy",
+    "python3-numba",
     "python3-yaml",
     "python3-matplotlib",
     "python3-pymavlink-pip",

@@ -13,13 +13,54 @@ out) are thin wrappers over those.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from .jit import kernel
 from .numeric import BATCH
+
+# --- compiled scalar forms (one vehicle's components; also called inside other kernels) ----
+
+@kernel
+def euler_from_quaternion(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """ZYX Euler angles ``(φ, θ, ψ)`` [rad] of a unit quaternion; θ ∈ [−π/2, π/2]."""
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(min(max(2.0 * (w * y - z * x), -1.0), 1.0))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+@kernel
+def quaternion_from_euler(roll: float, pitch: float,
+                          yaw: float) -> tuple[float, float, float, float]:
+    """Unit quaternion ``(w, x, y, z)`` of ``Rz(ψ) Ry(θ) Rx(φ)`` (angles in rad)."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (cy * cp * cr + sy * sp * sr, cy * cp * sr - sy * sp * cr,
+            cy * sp * cr + sy * cp * sr, sy * cp * cr - cy * sp * sr)
+
+
+@kernel
+def euler_rates_from_body_rates(roll: float, pitch: float, p: float, q: float,
+                                r: float) -> tuple[float, float, float]:
+    """ZYX Euler-angle rates ``(φ̇, θ̇, ψ̇)`` from body rates ``ω = [p, q, r]`` (FLU, rad/s).
+
+    ``φ̇ = p + (q sφ + r cφ) tθ``, ``θ̇ = q cφ − r sφ``, ``ψ̇ = (q sφ + r cφ)/cθ``
+    (standard kinematics, e.g. R. W. Beard, T. W. McLain, *Small Unmanned Aircraft*, 2012,
+    Eq. (3.3)). ``cos θ`` is kept ≥ 10⁻³ so the result stays finite (θ from
+    :func:`euler_from_quaternion` is never beyond ±π/2).
+    """
+    sr, cr = math.sin(roll), math.cos(roll)
+    cp = max(math.cos(pitch), 1e-3)
+    qs_rc = q * sr + r * cr
+    return p + qs_rc * math.sin(pitch) / cp, q * cr - r * sr, qs_rc / cp
+
 
 # --- component-wise forms (ops: SCALAR or BATCH) -------------------------------------------
 
-def euler_from_quaternion(ops, w, x, y, z) -> tuple:
+def euler_from_quaternion_ops(ops, w, x, y, z) -> tuple:
     """ZYX Euler angles ``(φ, θ, ψ)`` [rad] of a unit quaternion; θ ∈ [−π/2, π/2]."""
     roll = ops.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = ops.arcsin(ops.clip(2.0 * (w * y - z * x), -1.0, 1.0))
@@ -27,7 +68,7 @@ def euler_from_quaternion(ops, w, x, y, z) -> tuple:
     return roll, pitch, yaw
 
 
-def quaternion_from_euler(ops, roll, pitch, yaw) -> list:
+def quaternion_from_euler_ops(ops, roll, pitch, yaw) -> list:
     """Unit quaternion ``[w, x, y, z]`` of ``Rz(ψ) Ry(θ) Rx(φ)`` (angles in rad)."""
     cr, sr = ops.cos(0.5 * roll), ops.sin(0.5 * roll)
     cp, sp = ops.cos(0.5 * pitch), ops.sin(0.5 * pitch)
@@ -36,13 +77,13 @@ def quaternion_from_euler(ops, roll, pitch, yaw) -> list:
             cy * sp * cr + sy * cp * sr, sy * cp * cr - cy * sp * sr]
 
 
-def euler_rates_from_body_rates(ops, roll, pitch, p, q, r) -> list:
+def euler_rates_from_body_rates_ops(ops, roll, pitch, p, q, r) -> list:
     """ZYX Euler-angle rates ``[φ̇, θ̇, ψ̇]`` from body rates ``ω = [p, q, r]`` (FLU, rad/s).
 
     ``φ̇ = p + (q sφ + r cφ) tθ``, ``θ̇ = q cφ − r sφ``, ``ψ̇ = (q sφ + r cφ)/cθ``
     (standard kinematics, e.g. R. W. Beard, T. W. McLain, *Small Unmanned Aircraft*, 2012,
     Eq. (3.3)). ``cos θ`` is kept ≥ 10⁻³ so the result stays finite (θ from
-    :func:`euler_from_quaternion` is never beyond ±π/2).
+    :func:`euler_from_quaternion_ops` is never beyond ±π/2).
     """
     sr, cr = ops.sin(roll), ops.cos(roll)
     cp = ops.maximum(ops.cos(pitch), 1e-3)
@@ -83,12 +124,12 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 def quat_to_euler_zyx(q: np.ndarray) -> np.ndarray:
     """Euler ZYX angles ``(..., 3) = [φ, θ, ψ]`` [rad] of unit quaternions ``(..., 4)``."""
-    return np.stack(euler_from_quaternion(BATCH, *np.moveaxis(q, -1, 0)), axis=-1)
+    return np.stack(euler_from_quaternion_ops(BATCH, *np.moveaxis(q, -1, 0)), axis=-1)
 
 
 def euler_zyx_to_quat(euler: np.ndarray) -> np.ndarray:
     """Unit quaternions ``(..., 4)`` (w ≥ 0) of Euler ZYX angles ``(..., 3)`` [rad]."""
-    return quat_normalize(np.stack(quaternion_from_euler(BATCH, *np.moveaxis(euler, -1, 0)),
+    return quat_normalize(np.stack(quaternion_from_euler_ops(BATCH, *np.moveaxis(euler, -1, 0)),
                                    axis=-1))
 
 

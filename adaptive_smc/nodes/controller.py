@@ -66,7 +66,6 @@ from ..core.controllers.asmc import AdaptiveSlidingModeController
 from ..core.controllers.interface import ControlOutput, ReferenceSample, VehicleState
 from ..core.controllers.weights_file import load_weights, save_weights
 from ..core.flight_plan import FlightPlan, FlightPlanParams, OdometrySettling, PlanStatus
-from ..core.numeric import SCALAR as SCALAR_OPS
 from ..core.rotations import euler_from_quaternion, quaternion_from_euler
 from ..core.vehicle import GRAVITY_MPS2
 from ..params.nodes import CONTROLLER_SCHEMA, ControllerNodeParams
@@ -258,7 +257,7 @@ class ControllerNode(Node):
                                    track.yaw_rad, track.yaw_rate_radps)
         if self._setpoint is not None:
             p, o = self._setpoint.pose.position, self._setpoint.pose.orientation
-            yaw = euler_from_quaternion(SCALAR_OPS, o.w, o.x, o.y, o.z)[2]
+            yaw = euler_from_quaternion(o.w, o.x, o.y, o.z)[2]
             return ReferenceSample(np.array([[p.x, p.y, p.z]]), np.zeros((1, 3)),
                                    np.zeros((1, 3)), np.array([yaw]), np.zeros(1))
         track = self._trajectory.sample(np.array([t_s]))
@@ -315,7 +314,7 @@ class ControllerNode(Node):
                 self._failsafe_since_ns = None
             state = state_from_odometry(msg)
             o = msg.pose.pose.orientation
-            yaw = euler_from_quaternion(SCALAR_OPS, o.w, o.x, o.y, o.z)[2]
+            yaw = euler_from_quaternion(o.w, o.x, o.y, o.z)[2]
             self._last_pose = (state.position_m[0].copy(), yaw)
             self._settle.add(stamp * 1e-9, state.position_m[0])
             if not self._engaged:
@@ -355,7 +354,7 @@ class ControllerNode(Node):
 
     def _publish_position(self, stamp: int, reference: ReferenceSample) -> None:
         """``output: position_setpoint``: the reference for the autopilot's position loop."""
-        q = quaternion_from_euler(SCALAR_OPS, 0.0, 0.0, float(reference.yaw_rad[0]))
+        q = quaternion_from_euler(0.0, 0.0, float(reference.yaw_rad[0]))
         pose = pose_msg(stamp, reference.position_m[0], q)
         self._pub_position.publish(pose)
         self._pub_reference.publish(pose)
@@ -366,7 +365,7 @@ class ControllerNode(Node):
         if self._pub_position is not None:
             self._publish_position(stamp, reference)
             return
-        level = quaternion_from_euler(SCALAR_OPS, 0.0, 0.0, self._last_yaw)
+        level = quaternion_from_euler(0.0, 0.0, self._last_yaw)
         self._pub_wrench.publish(wrench_msg(stamp, IDLE_THRUST_N, (0.0, 0.0, 0.0)))
         self._pub_attitude.publish(quaternion_msg(stamp, level))
         self._pub_reference.publish(pose_msg(stamp, reference.position_m[0], level))
@@ -424,7 +423,7 @@ class ControllerNode(Node):
         since = self._failsafe_since_ns if self._failsafe_since_ns is not None else stamp
         ramp = min(1.0, max(0.0, (stamp - since) * 1e-9 / self._ramp_s))
         thrust = vehicle.mass_kg * GRAVITY_MPS2 * (1.0 - self._drop * ramp)
-        level = quaternion_from_euler(SCALAR_OPS, 0.0, 0.0, self._last_yaw)
+        level = quaternion_from_euler(0.0, 0.0, self._last_yaw)
         self._pub_wrench.publish(wrench_msg(stamp, thrust, (0.0, 0.0, 0.0)))
         self._pub_attitude.publish(quaternion_msg(stamp, level))
         self._counts["failsafe_commands"] += 1

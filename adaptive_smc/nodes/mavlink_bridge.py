@@ -36,7 +36,6 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import BatteryState
 from std_srvs.srv import Trigger
 
-from ..core.numeric import SCALAR as SCALAR_OPS
 from ..core.plant.sensors import Odometry as OdometrySample
 from ..core.rotations import euler_from_quaternion
 from ..mavlink.bridge import BridgeStatus, MavlinkBridge
@@ -176,7 +175,7 @@ class MavlinkBridgeNode(Node):
 
     def _on_position(self, msg: PoseStamped) -> None:
         p, o = msg.pose.position, msg.pose.orientation
-        yaw = euler_from_quaternion(SCALAR_OPS, o.w, o.x, o.y, o.z)[2]
+        yaw = euler_from_quaternion(o.w, o.x, o.y, o.z)[2]
         self._bridge.submit_position(stamp_ns(msg.header.stamp), (p.x, p.y, p.z), yaw)
 
     def _on_controller_state(self, msg: DiagnosticStatus) -> None:

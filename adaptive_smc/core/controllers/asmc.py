@@ -53,9 +53,9 @@ import numpy as np
 
 from ..numeric import BATCH, SCALAR
 from ..rotations import (
-    euler_from_quaternion,
-    euler_rates_from_body_rates,
-    quaternion_from_euler,
+    euler_from_quaternion_ops,
+    euler_rates_from_body_rates_ops,
+    quaternion_from_euler_ops,
     wrap_angle,
 )
 from ..vehicle import GRAVITY_MPS2, VehicleParams, rotor_thrust_components
@@ -280,8 +280,8 @@ class AdaptiveSlidingModeController:
         x, r, finite = self._inputs(state, reference)
         ops = self._ops
 
-        roll, pitch, yaw = euler_from_quaternion(ops, *x[6:10])
-        rates = euler_rates_from_body_rates(ops, roll, pitch, *x[10:13])
+        roll, pitch, yaw = euler_from_quaternion_ops(ops, *x[6:10])
+        rates = euler_rates_from_body_rates_ops(ops, roll, pitch, *x[10:13])
         xi = x[3:6] + rates + (x[0:3] if self._use_position else [])
         features = self.network.features(self._pack(xi))
         estimate = (features[:, None, :] @ self.weights)[:, 0, :]
@@ -317,7 +317,7 @@ class AdaptiveSlidingModeController:
             self.weights = new_w if finite is _TRUE or finite.all() else np.where(
                 finite[:, None, None], new_w, self.weights)
 
-        quat = quaternion_from_euler(ops, *euler_ref)
+        quat = quaternion_from_euler_ops(ops, *euler_ref)
         # One array for every per-vehicle output; the fields are views into it.
         packed = self._pack([thrust, *torque, *rotors, *quat, *euler_ref, *slack,
                              ops.where(saturated, 1.0, 0.0), ops.where(guard, 1.0, 0.0)])

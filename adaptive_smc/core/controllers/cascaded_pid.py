@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..numeric import BATCH
-from ..rotations import quaternion_from_euler
+from ..rotations import quaternion_from_euler_ops
 from ..vehicle import GRAVITY_MPS2, VehicleParams, allocate
 from .asmc import INPUT_BOUND
 from .attitude_rate import AttitudeRateController, AttitudeRateParams
@@ -264,7 +264,7 @@ class CascadedPIDController:
             self.integral = np.where(hold, self.integral, grown)
 
         thrust = self._mass * np.where(x_ok, u1, GRAVITY_MPS2)
-        attitude_ref = np.stack(quaternion_from_euler(BATCH, *euler_ref), axis=1)
+        attitude_ref = np.stack(quaternion_from_euler_ops(BATCH, *euler_ref), axis=1)
         q_in = np.where(x_ok[:, None], q, np.nan)  # the attitude loop zeroes those torques
         torque = self.attitude.update(dt, q_in, omega, attitude_ref, yaw_rate_r,
                                       self._saturated)
