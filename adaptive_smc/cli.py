@@ -283,6 +283,20 @@ def cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compile(args: argparse.Namespace) -> int:
+    """Compile the numerical kernels into their cache (``adaptive-smc compile``)."""
+    from .core.jit import CACHE_DIR
+    from .sim.warm_up import compile_kernels
+
+    def show(name: str) -> None:
+        if args.verbose:
+            print(f"  {name}", flush=True)
+
+    print(f"compiling kernels into {CACHE_DIR or '(memory: cache not writable)'}", flush=True)
+    print(f"done in {compile_kernels(show):.1f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (also used to render ``--help`` in the docs)."""
     from .mavlink.double.params import AUTOPILOTS
@@ -290,7 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="adaptive-smc", description=__doc__.split("\n\n")[0],
                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
-                                metavar="{experiment,analyze,compare,fly,bag-recover,params}")
+                                metavar="{experiment,analyze,compare,fly,bag-recover,params,compile}")
 
     exp = sub.add_parser(
         "experiment", help="run every case × N flights headless (the paper's experiment)",
@@ -399,6 +413,17 @@ def build_parser() -> argparse.ArgumentParser:
                                      "controller nodes (name, default, allowed, meaning).")
     par.add_argument("--markdown", action="store_true", help="Markdown tables")
     par.set_defaults(func=cmd_params)
+
+    cmp_ = sub.add_parser(
+        "compile", help="compile the numerical kernels ahead of their first use",
+        description="Compile every compiled model and control law (numba) into the kernel "
+                    "cache by flying each controller on each scenario for a few steps. Their "
+                    "first use does this implicitly (seconds, once per machine and version); "
+                    "run it after installing so the first flight or node start is fast. "
+                    "Cache: $ADAPTIVE_SMC_CACHE_DIR, else ~/.cache/adaptive_smc "
+                    "(docs/design.md).")
+    cmp_.add_argument("--verbose", action="store_true", help="name each warm-up flight")
+    cmp_.set_defaults(func=cmd_compile)
     return parser
 
 

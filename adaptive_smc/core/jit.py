@@ -27,7 +27,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
@@ -56,24 +58,46 @@ def cache_dir() -> Path:
     return base / f"numba-{digest.hexdigest()[:16]}"
 
 
-def _configure() -> None:
-    """Point numba's cache at :func:`cache_dir` unless the user chose one."""
+STALE_CACHE_AGE_S = 14 * 86400.0
+"""Caches of other source versions untouched this long are removed [s]."""
+
+
+def _prune_siblings(path: Path) -> None:
+    """Remove other versions' caches not used for :data:`STALE_CACHE_AGE_S` (each source
+    change makes a new one; a developer switching branches keeps the recent ones)."""
+    now = time.time()
+    for old in path.parent.glob("numba-*"):
+        try:
+            if old != path and now - old.stat().st_mtime > STALE_CACHE_AGE_S:
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            continue
+
+
+def _configure() -> str:
+    """Point numba's cache at :func:`cache_dir` unless the user chose one; the directory in
+    use ("" when compiling in memory)."""
     if os.environ.get("NUMBA_CACHE_DIR"):
-        return
+        return os.environ["NUMBA_CACHE_DIR"]
     path = cache_dir()
     try:
         path.mkdir(parents=True, exist_ok=True)
+        os.utime(path)
     except OSError as exc:  # compile in memory instead
         print(f"adaptive_smc: kernel cache {path} not writable ({exc}); compiling in memory",
               file=sys.stderr)
-        return
+        return ""
+    _prune_siblings(path)
     numba.config.CACHE_DIR = str(path)
     os.environ["NUMBA_CACHE_DIR"] = str(path)  # for child processes (they share it)
+    return str(path)
 
 
-_configure()
+CACHE_DIR = _configure()
+"""The kernel cache in use ("" when compiling in memory)."""
 
-KERNEL_OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+KERNEL_OPTIONS = {"cache": bool(CACHE_DIR), "nogil": True, "fastmath": False,
+                  "error_model": "numpy"}
 """Options of every compiled kernel (module docstring)."""
 
 

@@ -1,0 +1,59 @@
+"""The kernel cache (adaptive_smc.core.jit): where it lives, that a source change gives a fresh
+one, that an unwritable location only costs compile time, and `adaptive-smc compile`."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from adaptive_smc.core import jit
+
+PROBE = ("from adaptive_smc.core.jit import CACHE_DIR, KERNEL_OPTIONS;"
+         "from adaptive_smc.core.rotations import euler_from_quaternion as f;"
+         "print(CACHE_DIR); print(KERNEL_OPTIONS['cache']); print(repr(f(1.0, 0.0, 0.0, 0.0)))")
+
+
+def _probe(env_update: dict[str, str]) -> list[str]:
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env.update(env_update)
+    done = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True,
+                          text=True, timeout=120, check=True)
+    return done.stdout.splitlines()
+
+
+def test_the_cache_lives_under_the_chosen_directory_keyed_by_the_sources(tmp_path):
+    cache, enabled, value = _probe({"ADAPTIVE_SMC_CACHE_DIR": str(tmp_path)})
+    assert Path(cache).parent == tmp_path and Path(cache).name.startswith("numba-")
+    assert enabled == "True" and value == "(0.0, 0.0, 0.0)"
+    assert any(Path(cache).rglob("*.nbi")), "nothing was cached"
+
+
+def test_an_unwritable_cache_location_compiles_in_memory_with_the_same_results(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory")
+    cache, enabled, value = _probe({"ADAPTIVE_SMC_CACHE_DIR": str(blocker / "below")})
+    assert (cache, enabled, value) == ("", "False", "(0.0, 0.0, 0.0)")
+
+
+def test_a_change_of_any_core_source_names_a_new_cache(tmp_path, monkeypatch):
+    source = tmp_path / "core" / "model.py"
+    source.parent.mkdir()
+    source.write_text("A = 1\n")
+    monkeypatch.setattr(jit, "_PACKAGE_ROOT", tmp_path)
+    monkeypatch.setenv("ADAPTIVE_SMC_CACHE_DIR", str(tmp_path / "cache"))
+    first = jit.cache_dir()
+    assert jit.cache_dir() == first
+    source.write_text("A = 2\n")
+    assert jit.cache_dir() != first and jit.cache_dir().parent == first.parent
+
+
+def test_caches_of_other_versions_unused_for_two_weeks_are_removed(tmp_path):
+    current, recent, stale = (tmp_path / f"numba-{n}" for n in ("cur", "recent", "stale"))
+    for d in (current, recent, stale):
+        d.mkdir()
+    old = os.stat(stale).st_mtime - jit.STALE_CACHE_AGE_S - 60
+    os.utime(stale, (old, old))
+    jit._prune_siblings(current)
+    assert current.exists() and recent.exists() and not stale.exists()
