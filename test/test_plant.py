@@ -48,7 +48,7 @@ def plant_with(params: PlantParams | list[PlantParams], seeds: list[int] | None 
         rotors = np.broadcast_to(rotor_n, (plant.size, 4)).astype(float)
         plant.state[:, ROTOR] = rotors
         plant.set_rotor_command(rotors)
-    plant._environment = plant._evaluate_environment()  # re-evaluate after re-posing
+    plant.refresh_environment()  # re-evaluate after re-posing
     return plant
 
 
@@ -87,26 +87,38 @@ def test_free_fall_with_zero_thrust() -> None:
     np.testing.assert_allclose(acc, [0.0, 0.0, -GRAVITY_MPS2], atol=1e-9)
 
 
+def gains(params: GroundEffectParams, heights_m: list[float]) -> np.ndarray:
+    """The compiled ground-effect law of ``VEHICLE``'s rotors at each height."""
+    return np.array([ground_effect_gain(params.model_index, h, VEHICLE.rotor_radius_m,
+                                        VEHICLE.arm_length_m, params.body_coefficient,
+                                        params.max_gain, params.min_height_m)
+                     for h in heights_m])
+
+
 @pytest.mark.parametrize("model,expected,tol", [("sanchez_cuevas", 1.21, 0.02),
                                                 ("cheeseman_bennett", 1.026, 0.002)])
 def test_ground_effect_gain_at_20cm(model: str, expected: float, tol: float) -> None:
     params = GroundEffectParams(model=model)
-    gain = ground_effect_gain(params, np.array([0.2]), VEHICLE.rotor_radius_m,
-                              VEHICLE.arm_length_m)
-    assert gain[0] == pytest.approx(expected, abs=tol)
+    gain = gains(params, [0.2])[0]
+    assert gain == pytest.approx(expected, abs=tol)
     # The plant sees the same gain: the extra lift at hover thrust, as an acceleration.
     plant = plant_with(quiet(ground_effect=params, initial_position_m=(0.0, 0.0, 0.2)))
-    assert plant.true_disturbance[0, 2] / GRAVITY_MPS2 + 1.0 == pytest.approx(gain[0], rel=1e-9)
+    assert plant.true_disturbance[0, 2] / GRAVITY_MPS2 + 1.0 == pytest.approx(gain, rel=1e-9)
     assert mean_acceleration(plant, 0.01)[0, 2] > 0.0
 
 
 def test_ground_effect_fades_with_height() -> None:
-    heights = np.array([0.15, 0.2, 0.3, 0.5, 1.0, 3.0])
+    heights = [0.15, 0.2, 0.3, 0.5, 1.0, 3.0]
     for model in ("sanchez_cuevas", "cheeseman_bennett"):
-        gain = ground_effect_gain(GroundEffectParams(model=model), heights,
-                                  VEHICLE.rotor_radius_m, VEHICLE.arm_length_m)
+        gain = gains(GroundEffectParams(model=model), heights)
         assert np.all(np.diff(gain) < 0.0), model
         assert gain[-1] == pytest.approx(1.0, abs=0.01)
+    assert np.all(gains(GroundEffectParams(model="none"), heights) == 1.0)
+
+
+def test_unknown_ground_effect_model_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"ground_effect\.model"):
+        BatchPlant([quiet(ground_effect=GroundEffectParams(model="bogus"))], [0])
 
 
 @pytest.mark.parametrize("point,normal", [((0.8, 0.0), (-1.0, 0.0)), ((0.0, -0.8), (0.0, 1.0))],

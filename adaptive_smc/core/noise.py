@@ -28,21 +28,30 @@ class NormalStream:
         stream: stream name, e.g. ``"turbulence"``.
         width: numbers per flight per draw.
         chunk: draws generated at once per flight.
+
+    Attributes:
+        buffer: ``(chunk, B, width)`` the current chunk; compiled kernels read their sample
+            ``buffer[k]`` at the index :meth:`next_index` returned.
     """
 
     def __init__(self, seeds: list[int], stream: str, width: int, chunk: int = 512) -> None:
         self._rngs = [stream_rng(s, stream) for s in seeds]
         self._width = width
         self._chunk = chunk
-        self._buffer = np.empty((0, len(seeds), width))
+        self.buffer = np.empty((0, len(seeds), width))
         self._next = 0
+
+    def next_index(self) -> int:
+        """Index into :attr:`buffer` of the next ``(B, width)`` sample, which this consumes
+        (the buffer is refilled first when used up: read it after this call)."""
+        if self._next >= self.buffer.shape[0]:
+            self.buffer = np.stack(
+                [rng.standard_normal((self._chunk, self._width)) for rng in self._rngs], axis=1)
+            self._next = 0
+        self._next += 1
+        return self._next - 1
 
     def draw(self) -> np.ndarray:
         """Next ``(B, width)`` standard-normal sample."""
-        if self._next >= self._buffer.shape[0]:
-            self._buffer = np.stack(
-                [rng.standard_normal((self._chunk, self._width)) for rng in self._rngs], axis=1)
-            self._next = 0
-        sample = self._buffer[self._next]
-        self._next += 1
-        return sample
+        k = self.next_index()
+        return self.buffer[k]

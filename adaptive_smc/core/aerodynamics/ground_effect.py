@@ -34,9 +34,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
+from ..jit import kernel
 
 GROUND_EFFECT_MODELS = ("none", "cheeseman_bennett", "sanchez_cuevas")
+NO_GROUND_EFFECT, CHEESEMAN_BENNETT, SANCHEZ_CUEVAS = range(3)
+"""Indices of :data:`GROUND_EFFECT_MODELS`: the ``model`` argument of the compiled law."""
 
 
 @dataclass(frozen=True)
@@ -57,31 +59,40 @@ class GroundEffectParams:
     max_gain: float = 1.4
     min_height_m: float = 0.05
 
+    @property
+    def model_index(self) -> int:
+        """Index of :attr:`model` in :data:`GROUND_EFFECT_MODELS` (ValueError if unknown)."""
+        if self.model not in GROUND_EFFECT_MODELS:
+            raise ValueError(f"ground_effect.model: {self.model!r}; "
+                             f"allowed: {GROUND_EFFECT_MODELS}")
+        return GROUND_EFFECT_MODELS.index(self.model)
 
-def ground_effect_gain(params: GroundEffectParams, rotor_height_m: np.ndarray,
-                       rotor_radius_m: float, arm_length_m: float) -> np.ndarray:
-    """Thrust gain ``T_IGE/T_OGE`` (same shape as ``rotor_height_m``), clamped to [1, max_gain].
+
+@kernel
+def ground_effect_gain(model: int, rotor_height_m: float, rotor_radius_m: float,
+                       arm_length_m: float, body_coefficient: float, max_gain: float,
+                       min_height_m: float) -> float:
+    """Thrust gain ``T_IGE/T_OGE`` of one rotor, clamped to [1, max_gain] (module docstring).
 
     Args:
-        params: model selection and constants (``ground_height_m`` is applied by the caller,
-            which knows each flight's ground plane).
-        rotor_height_m: rotor hub heights above the ground plane [m], any shape.
+        model: :attr:`GroundEffectParams.model_index`.
+        rotor_height_m: rotor hub height above the ground plane [m] (the caller subtracts
+            the ground plane's ``ground_height_m``).
         rotor_radius_m: propeller radius R [m].
         arm_length_m: arm length l [m] (sets d = l√2 and b = l of the multirotor fit).
+        body_coefficient, max_gain, min_height_m: as in :class:`GroundEffectParams`.
     """
-    if params.model == "none":
-        return np.ones_like(rotor_height_m)
-    h = np.maximum(rotor_height_m, params.min_height_m)
+    if model == NO_GROUND_EFFECT:
+        return 1.0
+    h = max(rotor_height_m, min_height_m)
     r2 = rotor_radius_m * rotor_radius_m
     loss = r2 / (16.0 * h * h)
-    if params.model == "sanchez_cuevas":
+    if model == SANCHEZ_CUEVAS:
         d2 = 2.0 * arm_length_m * arm_length_m
         b2 = arm_length_m * arm_length_m
         four_h2 = 4.0 * h * h
         loss = (loss + r2 * h / (d2 + four_h2) ** 1.5
                 + 0.5 * r2 * h / (2.0 * d2 + four_h2) ** 1.5
-                + 2.0 * r2 * h / (b2 + four_h2) ** 1.5 * params.body_coefficient)
-    elif params.model != "cheeseman_bennett":
-        raise ValueError(f"ground_effect.model: {params.model!r}; allowed: {GROUND_EFFECT_MODELS}")
-    denom = np.maximum(1.0 - loss, 1.0 / params.max_gain)
-    return np.minimum(1.0 / denom, params.max_gain)
+                + 2.0 * r2 * h / (b2 + four_h2) ** 1.5 * body_coefficient)
+    denom = max(1.0 - loss, 1.0 / max_gain)
+    return min(1.0 / denom, max_gain)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..noise import NormalStream
+from ..jit import kernel
 
 
 @dataclass(frozen=True)
@@ -60,23 +60,25 @@ class GustParams:
     correlation_time_s: float = 2.0
 
 
-class OrnsteinUhlenbeck:
-    """Unit-variance OU process, batched ``(B, width)``, exact discretisation.
+def ornstein_uhlenbeck_coefficients(correlation_time_s: np.ndarray,
+                                    dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(a, b)`` of the exact discretisation, ``a = exp(−Δt/τ)``, ``b = √(1 − a²)``, per
+    element of ``correlation_time_s`` [s]."""
+    a = np.exp(-dt_s / np.asarray(correlation_time_s, dtype=float))
+    return a, np.sqrt(1.0 - a ** 2)
 
-    Args:
-        seeds: per-flight seeds; stream: noise-stream name; width: components.
-        correlation_time_s: (B,) or scalar τ [s]; dt_s: step [s].
-    """
 
-    def __init__(self, seeds: list[int], stream: str, width: int,
-                 correlation_time_s: np.ndarray | float, dt_s: float) -> None:
-        tau = np.broadcast_to(np.asarray(correlation_time_s, dtype=float), (len(seeds),))
-        self._a = np.exp(-dt_s / tau)[:, None]
-        self._b = np.sqrt(1.0 - self._a ** 2)
-        self._noise = NormalStream(seeds, stream, width)
-        self.value = self._noise.draw()  # start in the stationary distribution
+@kernel
+def ornstein_uhlenbeck_step(value: float, a: float, b: float, xi: float) -> float:
+    """One step ``x_{k+1} = a x_k + b ξ_k`` of a unit-variance OU process (ξ standard
+    normal; :func:`ornstein_uhlenbeck_coefficients`); start it at a standard-normal draw."""
+    return a * value + b * xi
 
-    def step(self) -> np.ndarray:
-        """Advance one step and return the new ``(B, width)`` value."""
-        self.value = self._a * self.value + self._b * self._noise.draw()
-        return self.value
+
+@kernel
+def turbulence_intensity(base_intensity: float, wall_intensity: float,
+                         ground_intensity: float, wall_proximity_sum: float,
+                         mean_ground_gain: float) -> float:
+    """``σ = σ_0 + σ_wall Σ_i p_i + σ_ground (ḡ − 1)`` of one component (module docstring)."""
+    return (base_intensity + wall_intensity * wall_proximity_sum
+            + ground_intensity * (mean_ground_gain - 1.0))

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
+from ..jit import kernel
 
 
 @dataclass(frozen=True)
@@ -54,32 +54,31 @@ class WallParams:
     min_distance_m: float = 0.3
 
 
-def rotor_wall_distance_m(rotor_xy_m: np.ndarray, point_m: np.ndarray,
-                          normal: np.ndarray) -> np.ndarray:
-    """Signed distance of rotor hubs ``(B, 4, 2)`` to the wall planes (``point_m``, ``normal``:
-    (B, 2)); positive on the free side [m]."""
-    return np.einsum("bij,bj->bi", rotor_xy_m - point_m[:, None, :], normal)
+@kernel
+def rotor_wall_distance_m(x_m: float, y_m: float, point_x_m: float, point_y_m: float,
+                          normal_x: float, normal_y: float) -> float:
+    """Signed distance of a rotor hub at (x, y) to the wall plane through ``point`` with unit
+    normal ``normal`` (world ENU); positive on the free side [m]."""
+    return (x_m - point_x_m) * normal_x + (y_m - point_y_m) * normal_y
 
 
-def wall_proximity(distance_m: np.ndarray, rotor_radius_m: float, min_distance_m: np.ndarray,
-                   enabled: np.ndarray) -> np.ndarray:
-    """Per-rotor proximity ``p_i = (R/d_i)²`` ``(B, 4)``; zero where the wall is disabled.
-
-    ``min_distance_m`` and ``enabled`` are (B,) arrays.
-    """
-    d = np.maximum(distance_m, min_distance_m[:, None])
-    return np.where(enabled[:, None], (rotor_radius_m / d) ** 2, 0.0)
+@kernel
+def wall_proximity(distance_m: float, rotor_radius_m: float, min_distance_m: float) -> float:
+    """Proximity ``p_i = (R/d_i)²`` of one rotor, ``d_i`` clamped ≥ ``min_distance_m``."""
+    d = max(distance_m, min_distance_m)
+    return (rotor_radius_m / d) ** 2
 
 
-def wall_thrust_gain(proximity: np.ndarray, inflow_coefficient: np.ndarray) -> np.ndarray:
-    """Per-rotor thrust gain ``k_i = 1 − c_inflow p_i`` (B, 4), kept ≥ 0."""
-    return np.maximum(1.0 - inflow_coefficient[:, None] * proximity, 0.0)
+@kernel
+def wall_thrust_gain(proximity: float, inflow_coefficient: float) -> float:
+    """Thrust gain ``k_i = 1 − c_inflow p_i`` of one rotor, kept ≥ 0."""
+    return max(1.0 - inflow_coefficient * proximity, 0.0)
 
 
-def wall_suction_force_n(proximity: np.ndarray, rotor_thrust_n: np.ndarray,
-                         suction_coefficient: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """Suction force (B, 3) in world ENU [N], toward the wall (−n̂), horizontal."""
-    magnitude = suction_coefficient * np.sum(rotor_thrust_n * proximity, axis=-1)
-    force = np.zeros(proximity.shape[:-1] + (3,))
-    force[..., :2] = -normal * magnitude[..., None]
-    return force
+@kernel
+def wall_suction_force_n(proximity_weighted_thrust_n: float, suction_coefficient: float,
+                         normal_x: float, normal_y: float) -> tuple[float, float]:
+    """Suction force ``F_s = −n̂ c_suction Σ_i F_i p_i`` (x, y) in world ENU [N], toward the
+    wall and horizontal, from ``Σ_i F_i p_i`` (rotor thrusts times proximities) [N]."""
+    magnitude = suction_coefficient * proximity_weighted_thrust_n
+    return -normal_x * magnitude, -normal_y * magnitude

@@ -23,11 +23,16 @@ tilt at contact puts the rotors of a 0.25-m-arm vehicle within a few centimetres
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .rigid_body import OMEGA, QUAT, VEL
+from ..jit import kernel
+from ..rotations import euler_from_quaternion
+
+AIRBORNE, STANDING, HARD_LANDING = range(3)
+"""Outcomes of :func:`resolve_ground_contact`."""
 
 
 @dataclass(frozen=True)
@@ -48,52 +53,36 @@ class GroundContactParams:
     max_touchdown_tilt_rad: float = 0.5
 
 
-@dataclass
-class ContactResult:
-    """Outcome of :func:`resolve_ground_contact` for B flights.
-
-    Attributes:
-        state: (B, 17) state after the contact (a copy where anything changed).
-        standing: (B,) the vehicle stands on its gear.
-        hard_landing: (B,) the gear touched too fast or too tilted (a crash).
-    """
-
-    state: np.ndarray
-    standing: np.ndarray
-    hard_landing: np.ndarray
+@kernel
+def body_tilt_rad(x: float, y: float) -> float:
+    """Angle between body z and world z [rad] of a unit quaternion ``[w, x, y, z]`` world←body
+    (only its x and y components matter)."""
+    return math.acos(min(max(1.0 - 2.0 * (x * x + y * y), -1.0), 1.0))
 
 
-def body_tilt_rad(orientation_wxyz: np.ndarray) -> np.ndarray:
-    """Angle between body z and world z (B,) [rad] of quaternions (B, 4) world←body."""
-    _, x, y, _ = orientation_wxyz.T
-    return np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))
-
-
-def resolve_ground_contact(state: np.ndarray, ground_height_m: np.ndarray,
-                           enabled: np.ndarray, gear_height_m: np.ndarray,
-                           max_speed_mps: np.ndarray, max_tilt_rad: np.ndarray) -> ContactResult:
-    """Apply the contact law (module docstring) to a state (B, 17) after an integration step.
+@kernel
+def resolve_ground_contact(state: np.ndarray, ground_height_m: float, gear_height_m: float,
+                           max_speed_mps: float, max_tilt_rad: float) -> int:
+    """Apply the contact law (module docstring) to one flight with landing gear after an
+    integration step.
 
     Args:
-        state: (B, 17) rigid-body state, world ENU / body FLU.
-        ground_height_m, gear_height_m, max_speed_mps, max_tilt_rad: (B,) per flight.
-        enabled: (B,) bool, flights with landing gear.
+        state: (17,) rigid-body state, world ENU / body FLU; set standing in place (height
+            clamped to the gear, velocities zero, attitude levelled keeping the heading ψ).
+        ground_height_m, gear_height_m, max_speed_mps, max_tilt_rad: the flight's ground plane
+            and :class:`GroundContactParams`.
+
+    Returns:
+        :data:`AIRBORNE`, :data:`STANDING` or :data:`HARD_LANDING` (a crash; state unchanged).
     """
     contact_z = ground_height_m + gear_height_m
-    touching = enabled & (state[:, 2] < contact_z)
-    if not np.any(touching):
-        none = np.zeros(state.shape[0], dtype=bool)
-        return ContactResult(state, none, none)
-    hard = touching & ((-state[:, 5] > max_speed_mps)
-                       | (body_tilt_rad(state[:, QUAT]) > max_tilt_rad))
-    standing = touching & ~hard
-    out = state.copy()
-    w, x, y, z = out[standing, QUAT].T
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))  # ZYX heading ψ
-    out[standing, 6] = np.cos(0.5 * yaw)
-    out[standing, 7:9] = 0.0
-    out[standing, 9] = np.sin(0.5 * yaw)
-    out[standing, 2] = contact_z[standing]
-    out[standing, VEL] = 0.0
-    out[standing, OMEGA] = 0.0
-    return ContactResult(out, standing, hard)
+    if not state[2] < contact_z:
+        return AIRBORNE
+    if -state[5] > max_speed_mps or body_tilt_rad(state[7], state[8]) > max_tilt_rad:
+        return HARD_LANDING
+    yaw = euler_from_quaternion(state[6], state[7], state[8], state[9])[2]  # ZYX heading ψ
+    state[6], state[7], state[8], state[9] = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
+    state[2] = contact_z
+    state[3:6] = 0.0    # v
+    state[10:13] = 0.0  # ω
+    return STANDING

@@ -25,125 +25,138 @@ IEEE RAM 19(3), 2012, Eq. (2)–(4)):
 ``τ_ext`` the external force (world) and moment (body), passed as accelerations ``F_ext/m`` and
 ``J⁻¹τ_ext``: the caller evaluates them once per step
 and holds them over the four RK4 stages (they vary on a scale of centimetres, the step moves the
-vehicle by ≈ 1 mm), which keeps the integrator cheap enough to batch dozens of flights.
+vehicle by ≈ 1 mm), which keeps the integrator cheap.
+
+The integrator is a compiled kernel (:mod:`adaptive_smc.core.jit`) on one flight's state row;
+the vehicle constants it needs are a row of :func:`vehicle_table` (columns ``V_*``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
 
 import numpy as np
 
+from ..jit import kernel
 from ..vehicle import GRAVITY_MPS2, VehicleParams
 
 STATE_SIZE = 17
 POS, VEL, QUAT, OMEGA, ROTOR = slice(0, 3), slice(3, 6), slice(6, 10), slice(10, 13), slice(13, 17)
 
-
-@dataclass
-class BatchVehicle:
-    """Vehicle parameters of B flights as arrays (so flights may differ, e.g. a mass error)."""
-
-    mass_kg: np.ndarray          # (B, 1)
-    inertia_kgm2: np.ndarray     # (B, 3)
-    allocation: np.ndarray       # (B, 4, 4): [T, τx, τy, τz] = A F
-    rotor_body_m: np.ndarray     # (B, 4, 3) rotor hubs, FLU
-    thrust_min_n: np.ndarray     # (B, 1)
-    thrust_max_n: np.ndarray     # (B, 1)
-    motor_tau_s: np.ndarray      # (B, 1)
-    rotor_radius_m: np.ndarray   # (B, 1)
-    arm_length_m: np.ndarray     # (B, 1)
-
-    def __post_init__(self) -> None:
-        # Row forms used by the component-wise derivative (each (B,)).
-        jx, jy, jz = self.inertia_kgm2.T
-        arm = self.arm_length_m[:, 0]
-        self.two_inv_mass = 2.0 / self.mass_kg[:, 0]
-        self.arm_over_jx, self.arm_over_jy = arm / jx, arm / jy
-        self.rho_over_jz = self.allocation[:, 3, 0] / jz
-        self.gyro_x, self.gyro_y, self.gyro_z = (jz - jy) / jx, (jx - jz) / jy, (jy - jx) / jz
-        self.inv_motor_tau = 1.0 / self.motor_tau_s[:, 0]
-
-    @classmethod
-    def stack(cls, vehicles: list[VehicleParams]) -> BatchVehicle:
-        """Arrays over a list of per-flight :class:`VehicleParams`."""
-        def col(values: list[float]) -> np.ndarray:
-            return np.asarray(values, dtype=float)[:, None]
-        return cls(
-            mass_kg=col([v.mass_kg for v in vehicles]),
-            inertia_kgm2=np.array([v.inertia_kgm2 for v in vehicles], dtype=float),
-            allocation=np.stack([v.allocation_matrix for v in vehicles]),
-            rotor_body_m=np.stack([v.rotor_positions_body_m for v in vehicles]),
-            thrust_min_n=col([v.rotor_thrust_min_n for v in vehicles]),
-            thrust_max_n=col([v.rotor_thrust_max_n for v in vehicles]),
-            motor_tau_s=col([v.motor_time_constant_s for v in vehicles]),
-            rotor_radius_m=col([v.rotor_radius_m for v in vehicles]),
-            arm_length_m=col([v.arm_length_m for v in vehicles]),
-        )
+# Columns of vehicle_table: the true vehicle of one flight, as the kernels read it.
+V_MASS, V_INERTIA = 0, 1                   # m [kg]; J_x, J_y, J_z [kg·m²] (3)
+V_TWO_INV_MASS, V_ARM_OVER_JX, V_ARM_OVER_JY, V_RHO_OVER_JZ = 4, 5, 6, 7
+V_GYRO = 8                                 # (J_z − J_y)/J_x, (J_x − J_z)/J_y, (J_y − J_x)/J_z (3)
+V_INV_MOTOR_TAU, V_THRUST_MIN, V_THRUST_MAX = 11, 12, 13   # 1/τ_m [1/s]; F limits [N]
+V_ROTOR_RADIUS, V_ARM_LENGTH = 14, 15      # R, l [m]
+V_ALLOCATION = 16                          # A of [T, τx, τy, τz] = A F, row-major (16)
+V_ROTOR_BODY = 32                          # rotor hubs in FLU [m], (4, 3) row-major (12)
+VEHICLE_COLUMNS = 44
 
 
-def hover_state(vehicle: BatchVehicle, position_m: np.ndarray, yaw_rad: np.ndarray) -> np.ndarray:
-    """State ``(B, 17)`` at rest at ``position_m`` (B, 3) with ``yaw_rad`` (B,), rotors at hover."""
+def vehicle_table(vehicles: list[VehicleParams]) -> np.ndarray:
+    """``(B, VEHICLE_COLUMNS)`` per-flight vehicle constants (so flights may differ, e.g. a
+    mass error), with the ratios the derivative uses precomputed."""
+    t = np.zeros((len(vehicles), VEHICLE_COLUMNS))
+    for row, v in zip(t, vehicles):
+        jx, jy, jz = v.inertia_kgm2
+        allocation = v.allocation_matrix
+        row[V_MASS] = v.mass_kg
+        row[V_INERTIA:V_INERTIA + 3] = v.inertia_kgm2
+        row[V_TWO_INV_MASS] = 2.0 / v.mass_kg
+        row[V_ARM_OVER_JX], row[V_ARM_OVER_JY] = v.arm_length_m / jx, v.arm_length_m / jy
+        row[V_RHO_OVER_JZ] = allocation[3, 0] / jz
+        row[V_GYRO:V_GYRO + 3] = (jz - jy) / jx, (jx - jz) / jy, (jy - jx) / jz
+        row[V_INV_MOTOR_TAU] = 1.0 / v.motor_time_constant_s
+        row[V_THRUST_MIN], row[V_THRUST_MAX] = v.rotor_thrust_min_n, v.rotor_thrust_max_n
+        row[V_ROTOR_RADIUS], row[V_ARM_LENGTH] = v.rotor_radius_m, v.arm_length_m
+        row[V_ALLOCATION:V_ALLOCATION + 16] = allocation.ravel()
+        row[V_ROTOR_BODY:V_ROTOR_BODY + 12] = v.rotor_positions_body_m.ravel()
+    return t
+
+
+def hover_state(vehicle: np.ndarray, position_m: np.ndarray, yaw_rad: np.ndarray) -> np.ndarray:
+    """State ``(B, 17)`` at rest at ``position_m`` (B, 3) with ``yaw_rad`` (B,), rotors at hover
+    (``vehicle``: :func:`vehicle_table`)."""
     b = position_m.shape[0]
     y = np.zeros((b, STATE_SIZE))
     y[:, POS] = position_m
     y[:, 6] = np.cos(0.5 * yaw_rad)
     y[:, 9] = np.sin(0.5 * yaw_rad)
-    y[:, ROTOR] = vehicle.mass_kg * GRAVITY_MPS2 / 4.0
+    y[:, ROTOR] = vehicle[:, V_MASS, None] * GRAVITY_MPS2 / 4.0
     return y
 
 
-def derivative(vehicle: BatchVehicle, c: np.ndarray, rotor_cmd_n: np.ndarray,
-               rotor_gain: np.ndarray, accel_ext_world: np.ndarray,
-               angular_accel_ext_body: np.ndarray) -> np.ndarray:
-    """Time derivative of the state, *component-major*: ``c`` and the result are (17, B).
+@kernel
+def rotation_matrix(w: float, x: float, y: float,
+                    z: float) -> tuple[float, float, float, float, float, float, float, float,
+                                       float]:
+    """Rotation matrix world←body of a unit quaternion, row-major ``(r00, r01, …, r22)``."""
+    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    return (1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy),
+            2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx),
+            2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy))
 
-    All inputs are component-major too: ``rotor_cmd_n`` (4, B) [N], already clamped to the
-    thrust limits; ``rotor_gain`` (4, B); ``accel_ext_world`` = F_ext/m (3, B) [m/s²];
-    ``angular_accel_ext_body`` = J⁻¹τ_ext (3, B) [rad/s²]. Written component by component on
-    contiguous rows, with the constant ratios precomputed: for a few dozen flights NumPy's
-    per-call overhead, not arithmetic, is the cost, so fewer calls is faster.
+
+@kernel
+def derivative(y: np.ndarray, rotor_cmd_n: np.ndarray, rotor_gain: np.ndarray,
+               external: np.ndarray, vehicle: np.ndarray, dy: np.ndarray) -> None:
+    """Time derivative ``dy`` (17,) of one flight's state ``y`` (17,) (module docstring).
+
+    Args:
+        y: state row (world ENU, body FLU).
+        rotor_cmd_n: (4,) rotor commands [N], already clamped to the thrust limits.
+        rotor_gain: (4,) aerodynamic thrust gains g_i.
+        external: (6,) ``F_ext/m`` (world, m/s²) then ``J⁻¹τ_ext`` (body, rad/s²).
+        vehicle: the flight's row of :func:`vehicle_table`.
+        dy: (17,) output.
     """
-    w, x, y, z = c[6], c[7], c[8], c[9]
-    p, q, r = c[10], c[11], c[12]
-    f1, f2, f3, f4 = c[ROTOR] * rotor_gain
-    v = vehicle
-    dy = np.empty_like(c)
-    dy[POS] = c[VEL]
+    w, x, yq, z = y[6], y[7], y[8], y[9]
+    p, q, r = y[10], y[11], y[12]
+    f1, f2, f3, f4 = (y[13] * rotor_gain[0], y[14] * rotor_gain[1], y[15] * rotor_gain[2],
+                      y[16] * rotor_gain[3])
+    dy[0], dy[1], dy[2] = y[3], y[4], y[5]
     # Body z axis in the world (third column of R) times T/m, plus external, minus gravity.
-    accel = (f1 + f2 + f3 + f4) * v.two_inv_mass
-    dy[3] = (x * z + w * y) * accel
-    dy[4] = (y * z - w * x) * accel
-    dy[5] = (0.5 - x * x - y * y) * accel - GRAVITY_MPS2
-    dy[VEL] += accel_ext_world
+    accel = (f1 + f2 + f3 + f4) * vehicle[V_TWO_INV_MASS]
+    dy[3] = (x * z + w * yq) * accel + external[0]
+    dy[4] = (yq * z - w * x) * accel + external[1]
+    dy[5] = ((0.5 - x * x - yq * yq) * accel - GRAVITY_MPS2) + external[2]
     # q̇ = ½ q ⊗ [0, ω].
-    dy[6] = -0.5 * (x * p + y * q + z * r)
-    dy[7] = 0.5 * (w * p + y * r - z * q)
+    dy[6] = -0.5 * (x * p + yq * q + z * r)
+    dy[7] = 0.5 * (w * p + yq * r - z * q)
     dy[8] = 0.5 * (w * q + z * p - x * r)
-    dy[9] = 0.5 * (w * r + x * q - y * p)
+    dy[9] = 0.5 * (w * r + x * q - yq * p)
     # J ω̇ = τ − ω × Jω, per axis: J_x ṗ = l (F2 − F4) − (J_z − J_y) q r, and so on.
-    dy[10] = v.arm_over_jx * (f2 - f4) - v.gyro_x * q * r
-    dy[11] = v.arm_over_jy * (f3 - f1) - v.gyro_y * r * p
-    dy[12] = v.rho_over_jz * (f1 - f2 + f3 - f4) - v.gyro_z * p * q
-    dy[OMEGA] += angular_accel_ext_body
-    dy[ROTOR] = (rotor_cmd_n - c[ROTOR]) * v.inv_motor_tau
-    return dy
+    dy[10] = vehicle[V_ARM_OVER_JX] * (f2 - f4) - vehicle[V_GYRO] * q * r + external[3]
+    dy[11] = vehicle[V_ARM_OVER_JY] * (f3 - f1) - vehicle[V_GYRO + 1] * r * p + external[4]
+    dy[12] = (vehicle[V_RHO_OVER_JZ] * (f1 - f2 + f3 - f4) - vehicle[V_GYRO + 2] * p * q
+              + external[5])
+    for i in range(4):
+        dy[13 + i] = (rotor_cmd_n[i] - y[13 + i]) * vehicle[V_INV_MOTOR_TAU]
 
 
-def rk4_step(vehicle: BatchVehicle, y: np.ndarray, dt_s: float, rotor_cmd_n: np.ndarray,
-             rotor_gain: np.ndarray, accel_ext_world: np.ndarray,
-             angular_accel_ext_body: np.ndarray) -> np.ndarray:
-    """One classical RK4 step of ``dt_s``; the quaternion is renormalised afterwards.
+@kernel
+def rk4_step(y: np.ndarray, dt_s: float, rotor_cmd_n: np.ndarray, rotor_gain: np.ndarray,
+             external: np.ndarray, vehicle: np.ndarray, work: np.ndarray) -> None:
+    """One classical RK4 step of ``dt_s`` of one flight's state ``y`` (17,), in place; the
+    quaternion is renormalised afterwards.
 
-    Rotor commands are clamped to the thrust limits here, once per step.
+    Rotor commands (4,) are clamped to the thrust limits here, once per step; ``rotor_gain``,
+    ``external`` and ``vehicle`` as in :func:`derivative` (held over the four stages).
+    ``work`` is (6, 17) scratch.
     """
-    cmd = np.clip(rotor_cmd_n, vehicle.thrust_min_n, vehicle.thrust_max_n).T
-    args = (cmd, rotor_gain.T, accel_ext_world.T, angular_accel_ext_body.T)
-    c = np.ascontiguousarray(y.T)
-    k1 = derivative(vehicle, c, *args)
-    k2 = derivative(vehicle, c + 0.5 * dt_s * k1, *args)
-    k3 = derivative(vehicle, c + 0.5 * dt_s * k2, *args)
-    k4 = derivative(vehicle, c + dt_s * k3, *args)
-    c_next = c + (dt_s / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-    c_next[QUAT] /= np.sqrt(np.sum(c_next[QUAT] ** 2, axis=0))
-    return np.ascontiguousarray(c_next.T)
+    k1, k2, k3, k4, stage, cmd = work[0], work[1], work[2], work[3], work[4], work[5, :4]
+    for i in range(4):
+        cmd[i] = min(max(rotor_cmd_n[i], vehicle[V_THRUST_MIN]), vehicle[V_THRUST_MAX])
+    derivative(y, cmd, rotor_gain, external, vehicle, k1)
+    for stage_k, scale, k_next in ((k1, 0.5 * dt_s, k2), (k2, 0.5 * dt_s, k3), (k3, dt_s, k4)):
+        for j in range(STATE_SIZE):
+            stage[j] = y[j] + scale * stage_k[j]
+        derivative(stage, cmd, rotor_gain, external, vehicle, k_next)
+    sixth = dt_s / 6.0
+    for j in range(STATE_SIZE):
+        y[j] = y[j] + sixth * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])
+    norm = math.sqrt(y[6] * y[6] + y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
+    for j in range(6, 10):
+        y[j] = y[j] / norm

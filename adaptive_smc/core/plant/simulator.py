@@ -12,6 +12,12 @@ a fixed physics step; all arrays carry the flight index first. Per step it
 4. flags flights that hit the ground or the wall (their state is then frozen: a crash ends the
    flight, and the metrics report it) and records why (:data:`CRASH_CAUSES`).
 
+All of it is one compiled kernel call per step (:func:`step_flights`, a loop over the flights
+of scalar arithmetic; :mod:`adaptive_smc.core.jit`). The random streams stay in Python: each
+flight's turbulence and gust noise is drawn from its own generator in chunks
+(:class:`~adaptive_smc.core.noise.NormalStream`), and the kernel reads the step's sample from
+the chunk.
+
 Linear drag: ``F_d = −R D Rᵀ (v − v_wind)`` with D = diag(d_x, d_y, d_z) [N·s/m], the rotor-drag
 model of M. Faessler, A. Franchi, D. Scaramuzza, "Differential flatness of quadrotor dynamics
 subject to rotor drag", IEEE RA-L 3(2), 2018 (drag linear in the body-frame air velocity).
@@ -24,14 +30,22 @@ hover). Rigid-body terms the paper's model also omits (gyroscopic coupling, Eule
 motor lag) are not part of it; the estimate absorbs them too, and they are small near hover.
 """
 
+
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..aerodynamics.ground_effect import GroundEffectParams, ground_effect_gain
-from ..aerodynamics.turbulence import GustParams, OrnsteinUhlenbeck, TurbulenceParams
+from ..aerodynamics.turbulence import (
+    GustParams,
+    TurbulenceParams,
+    ornstein_uhlenbeck_coefficients,
+    ornstein_uhlenbeck_step,
+    turbulence_intensity,
+)
 from ..aerodynamics.wall_effect import (
     WallParams,
     rotor_wall_distance_m,
@@ -39,18 +53,30 @@ from ..aerodynamics.wall_effect import (
     wall_suction_force_n,
     wall_thrust_gain,
 )
-from ..rotations import quat_to_matrix
+from ..jit import kernel
+from ..noise import NormalStream
 from ..vehicle import VehicleParams
-from .ground_contact import GroundContactParams, resolve_ground_contact
+from .ground_contact import (
+    AIRBORNE,
+    HARD_LANDING,
+    STANDING,
+    GroundContactParams,
+    resolve_ground_contact,
+)
 from .rigid_body import (
-    OMEGA,
-    POS,
-    QUAT,
     ROTOR,
+    STATE_SIZE,
+    V_ALLOCATION,
+    V_ARM_LENGTH,
+    V_INERTIA,
+    V_MASS,
+    V_ROTOR_BODY,
+    V_ROTOR_RADIUS,
     VEL,
-    BatchVehicle,
     hover_state,
     rk4_step,
+    rotation_matrix,
+    vehicle_table,
 )
 from .sensors import Odometry, SensorParams, ViconOdometry
 
@@ -92,8 +118,225 @@ class PlantParams:
     constant_torque_body_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
-def _column(values: list, dtype: type = float) -> np.ndarray:
-    return np.asarray(values, dtype=dtype)
+
+# Columns of the environment table: the per-flight constants of the environment.
+E_GROUND_HEIGHT, E_GROUND_BODY, E_GROUND_MAX_GAIN, E_GROUND_MIN_HEIGHT = 0, 1, 2, 3
+E_WALL_ON, E_WALL_POINT, E_WALL_NORMAL = 4, 5, 7   # point (x, y), unit normal n̂ (x, y)
+E_WALL_SUCTION, E_WALL_INFLOW, E_WALL_MIN_DISTANCE = 9, 10, 11
+E_TURBULENCE_ON, E_TURBULENCE_A, E_TURBULENCE_B = 12, 13, 14      # OU coefficients a, b
+E_TURBULENCE_BASE, E_TURBULENCE_WALL, E_TURBULENCE_GROUND = 15, 21, 27   # σ_0, σ_wall, σ_ground
+E_GUST_ON, E_GUST_A, E_GUST_B, E_WIND_MEAN, E_GUST_SIGMA = 33, 34, 35, 36, 39   # (3 each)
+E_DRAG = 42                                                          # d_x, d_y, d_z
+E_GEAR_ON, E_GEAR_HEIGHT, E_TOUCHDOWN_SPEED, E_TOUCHDOWN_TILT = 45, 46, 47, 48
+E_FORCE, E_TORQUE = 49, 52               # constant force (world) and moment (body), 3 each
+ENVIRONMENT_COLUMNS = 55
+
+# Columns of the held environment: evaluated after a step, held over the next (rigid_body).
+H_GAIN, H_EXTERNAL, H_TRUTH = 0, 4, 10   # g_i (4); F_ext/m, J⁻¹τ_ext (6); true disturbance (6)
+HELD_COLUMNS = 16
+
+# Columns of the random processes' values: turbulence (6), then gusts (3).
+OU_TURBULENCE, OU_GUSTS, OU_COLUMNS = 0, 6, 9
+
+GROUND, WALL, NON_FINITE = range(len(CRASH_CAUSES))
+"""Indices of :data:`CRASH_CAUSES` (the kernel's crash codes; −1: not crashed)."""
+
+
+def environment_table(params: list[PlantParams], dt_s: float) -> np.ndarray:
+    """``(B, ENVIRONMENT_COLUMNS)`` per-flight environment constants (columns ``E_*``)."""
+    t = np.zeros((len(params), ENVIRONMENT_COLUMNS))
+
+    def put(column: int, values: list | np.ndarray) -> None:
+        block = np.asarray(values, dtype=float).reshape(len(params), -1)
+        t[:, column:column + block.shape[1]] = block
+
+    ge, wall = [p.ground_effect for p in params], [p.wall for p in params]
+    turb, gusts = [p.turbulence for p in params], [p.gusts for p in params]
+    contact = [p.ground_contact for p in params]
+    put(E_GROUND_HEIGHT, [g.ground_height_m for g in ge])
+    put(E_GROUND_BODY, [g.body_coefficient for g in ge])
+    put(E_GROUND_MAX_GAIN, [g.max_gain for g in ge])
+    put(E_GROUND_MIN_HEIGHT, [g.min_height_m for g in ge])
+    put(E_WALL_ON, [w.enabled for w in wall])
+    put(E_WALL_POINT, [w.point_m for w in wall])
+    normal = np.array([w.normal for w in wall], dtype=float)
+    put(E_WALL_NORMAL, normal / np.linalg.norm(normal, axis=1, keepdims=True))
+    put(E_WALL_SUCTION, [w.suction_coefficient for w in wall])
+    put(E_WALL_INFLOW, [w.inflow_coefficient for w in wall])
+    put(E_WALL_MIN_DISTANCE, [w.min_distance_m for w in wall])
+    for on, a, b, processes in ((E_TURBULENCE_ON, E_TURBULENCE_A, E_TURBULENCE_B, turb),
+                                (E_GUST_ON, E_GUST_A, E_GUST_B, gusts)):
+        put(on, [process.enabled for process in processes])
+        coefficients = ornstein_uhlenbeck_coefficients(
+            np.array([process.correlation_time_s for process in processes]), dt_s)
+        put(a, coefficients[0])
+        put(b, coefficients[1])
+    put(E_TURBULENCE_BASE, [x.base_intensity for x in turb])
+    put(E_TURBULENCE_WALL, [x.wall_intensity for x in turb])
+    put(E_TURBULENCE_GROUND, [x.ground_intensity for x in turb])
+    put(E_WIND_MEAN, [g.mean_wind_mps for g in gusts])
+    put(E_GUST_SIGMA, [g.intensity_mps for g in gusts])
+    put(E_DRAG, [p.drag_nspm for p in params])
+    put(E_GEAR_ON, [c.enabled for c in contact])
+    put(E_GEAR_HEIGHT, [c.gear_height_m for c in contact])
+    put(E_TOUCHDOWN_SPEED, [c.max_touchdown_speed_mps for c in contact])
+    put(E_TOUCHDOWN_TILT, [c.max_touchdown_tilt_rad for c in contact])
+    put(E_FORCE, [p.constant_force_world_n for p in params])
+    put(E_TORQUE, [p.constant_torque_body_nm for p in params])
+    return t
+
+
+@kernel
+def evaluate_environment(ground_model: int, y: np.ndarray, vehicle: np.ndarray,
+                         environment: np.ndarray, random: np.ndarray,
+                         held: np.ndarray) -> tuple[bool, bool]:
+    """The environment of one flight at its state ``y`` (17,), into ``held`` (columns ``H_*``).
+
+    Per-rotor thrust gains (ground effect at each hub's height, times the wall's inflow gain),
+    the external acceleration ``F_ext/m`` (world) — wall suction, linear drag against the
+    (gusty) wind, turbulence force, constant force — and angular acceleration ``J⁻¹τ_ext``
+    (body) — turbulence moment, constant moment — and the true disturbance (module
+    docstring). ``vehicle`` and ``environment`` are the flight's rows of
+    :func:`~.rigid_body.vehicle_table` and :func:`environment_table`; ``random`` its
+    current turbulence and gust values (columns ``OU_*``).
+
+    Returns:
+        (a rotor hub is below the ground plane, a rotor disc touches the wall).
+    """
+    v, e = vehicle, environment
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_matrix(y[6], y[7], y[8], y[9])
+    radius = v[V_ROTOR_RADIUS]
+    wall_on = e[E_WALL_ON] != 0.0
+    normal_x, normal_y = e[E_WALL_NORMAL], e[E_WALL_NORMAL + 1]
+    below_ground, at_wall = False, False
+    ground_gain_sum, proximity_sum, weighted_thrust = 0.0, 0.0, 0.0
+    for i in range(4):
+        hub = V_ROTOR_BODY + 3 * i
+        bx, by, bz = v[hub], v[hub + 1], v[hub + 2]
+        hub_x = y[0] + (bx * r00 + by * r01 + bz * r02)  # hub in the world: p + R b_i
+        hub_y = y[1] + (bx * r10 + by * r11 + bz * r12)
+        height = y[2] + (bx * r20 + by * r21 + bz * r22) - e[E_GROUND_HEIGHT]
+        below_ground = below_ground or height < 0.0
+        gain = ground_effect_gain(ground_model, height, radius, v[V_ARM_LENGTH], e[E_GROUND_BODY],
+                                  e[E_GROUND_MAX_GAIN], e[E_GROUND_MIN_HEIGHT])
+        ground_gain_sum += gain
+        proximity = 0.0
+        if wall_on:
+            distance = rotor_wall_distance_m(hub_x, hub_y, e[E_WALL_POINT], e[E_WALL_POINT + 1],
+                                             normal_x, normal_y)
+            at_wall = at_wall or distance < radius
+            proximity = wall_proximity(distance, radius, e[E_WALL_MIN_DISTANCE])
+        held[H_GAIN + i] = gain * wall_thrust_gain(proximity, e[E_WALL_INFLOW])
+        proximity_sum += proximity
+        weighted_thrust += y[13 + i] * proximity
+    suction_x, suction_y = wall_suction_force_n(weighted_thrust, e[E_WALL_SUCTION], normal_x,
+                                                normal_y)
+    # Linear drag F_d = −R D Rᵀ (v − v_wind), the wind a mean plus the gusts.
+    gust_on = e[E_GUST_ON]
+    air_x = y[3] - (e[E_WIND_MEAN] + gust_on * e[E_GUST_SIGMA] * random[OU_GUSTS])
+    air_y = y[4] - (e[E_WIND_MEAN + 1] + gust_on * e[E_GUST_SIGMA + 1] * random[OU_GUSTS + 1])
+    air_z = y[5] - (e[E_WIND_MEAN + 2] + gust_on * e[E_GUST_SIGMA + 2] * random[OU_GUSTS + 2])
+    drag_x = e[E_DRAG] * (r00 * air_x + r10 * air_y + r20 * air_z)
+    drag_y = e[E_DRAG + 1] * (r01 * air_x + r11 * air_y + r21 * air_z)
+    drag_z = e[E_DRAG + 2] * (r02 * air_x + r12 * air_y + r22 * air_z)
+    force = (suction_x - (r00 * drag_x + r01 * drag_y + r02 * drag_z),
+             suction_y - (r10 * drag_x + r11 * drag_y + r12 * drag_z),
+             0.0 - (r20 * drag_x + r21 * drag_y + r22 * drag_z))
+    mean_ground_gain = ground_gain_sum / 4.0
+    # [T, τx, τy, τz] of the gains' extra thrust, A ((g − 1) ∘ F).
+    extra_t, extra_x, extra_y, extra_z = 0.0, 0.0, 0.0, 0.0
+    for i in range(4):
+        extra_f = (held[H_GAIN + i] - 1.0) * y[13 + i]
+        extra_t += v[V_ALLOCATION + i] * extra_f
+        extra_x += v[V_ALLOCATION + 4 + i] * extra_f
+        extra_y += v[V_ALLOCATION + 8 + i] * extra_f
+        extra_z += v[V_ALLOCATION + 12 + i] * extra_f
+    extra_moment = (extra_x, extra_y, extra_z)
+    for j in range(3):
+        turbulence, turbulence_moment = 0.0, 0.0
+        if e[E_TURBULENCE_ON] != 0.0:
+            turbulence = random[OU_TURBULENCE + j] * turbulence_intensity(
+                e[E_TURBULENCE_BASE + j], e[E_TURBULENCE_WALL + j], e[E_TURBULENCE_GROUND + j],
+                proximity_sum, mean_ground_gain)
+            turbulence_moment = random[OU_TURBULENCE + 3 + j] * turbulence_intensity(
+                e[E_TURBULENCE_BASE + 3 + j], e[E_TURBULENCE_WALL + 3 + j],
+                e[E_TURBULENCE_GROUND + 3 + j], proximity_sum, mean_ground_gain)
+        f = force[j] + e[E_FORCE + j] + v[V_MASS] * turbulence
+        torque = v[V_INERTIA + j] * turbulence_moment + e[E_TORQUE + j]
+        thrust_axis = (r02, r12, r22)[j]
+        held[H_TRUTH + j] = (thrust_axis * extra_t + f) / v[V_MASS]
+        held[H_TRUTH + 3 + j] = (extra_moment[j] + torque) / v[V_INERTIA + j]
+        held[H_EXTERNAL + j] = f / v[V_MASS]
+        held[H_EXTERNAL + 3 + j] = torque / v[V_INERTIA + j]
+    return below_ground, at_wall
+
+
+@kernel
+def evaluate_environments(ground_model: int, state: np.ndarray, vehicle: np.ndarray,
+                          environment: np.ndarray, random: np.ndarray,
+                          held: np.ndarray) -> None:
+    """:func:`evaluate_environment` of every flight (arrays with the flight index first)."""
+    for i in range(state.shape[0]):
+        evaluate_environment(ground_model, state[i], vehicle[i], environment[i], random[i],
+                             held[i])
+
+
+@kernel
+def step_flights(dt_s: float, ground_model: int, state: np.ndarray, rotor_cmd_n: np.ndarray,
+                 vehicle: np.ndarray, environment: np.ndarray, random: np.ndarray,
+                 turbulence_noise: np.ndarray, turbulence_k: int, gust_noise: np.ndarray,
+                 gust_k: int, held: np.ndarray, status: np.ndarray,
+                 crash_code: np.ndarray) -> None:
+    """One physics step of every flight, in place (module docstring, steps 1–4).
+
+    Args:
+        dt_s: physics step [s].
+        ground_model: :attr:`~..aerodynamics.ground_effect.GroundEffectParams.model_index`.
+        state: (B, 17) states; rotor_cmd_n: (B, 4) rotor commands [N].
+        vehicle, environment: (B, ·) per-flight constants (:func:`~.rigid_body.vehicle_table`,
+            :func:`environment_table`).
+        random: (B, 9) turbulence and gust values (columns ``OU_*``), advanced here.
+        turbulence_noise, gust_noise: (chunk, B, 6) and (chunk, B, 3) standard-normal chunks;
+            turbulence_k, gust_k: the step's sample in each.
+        held: (B, 16) environment held over the step (``H_*``), re-evaluated at the new state.
+        status: (B, 2) bool: crashed, standing; crash_code: (B,) index of
+            :data:`CRASH_CAUSES` of a crashed flight (a crash freezes the flight).
+    """
+    work = np.empty((6, STATE_SIZE))
+    for i in range(state.shape[0]):
+        y, e, h = state[i], environment[i], held[i]
+        crashed = status[i, 0]
+        contact = AIRBORNE
+        if not crashed:
+            rk4_step(y, dt_s, rotor_cmd_n[i], h[H_GAIN:H_GAIN + 4],
+                     h[H_EXTERNAL:H_EXTERNAL + 6], vehicle[i], work)
+            if e[E_GEAR_ON] != 0.0:
+                contact = resolve_ground_contact(y, e[E_GROUND_HEIGHT], e[E_GEAR_HEIGHT],
+                                                 e[E_TOUCHDOWN_SPEED], e[E_TOUCHDOWN_TILT])
+        status[i, 1] = contact == STANDING
+        for j in range(OU_GUSTS - OU_TURBULENCE):
+            random[i, OU_TURBULENCE + j] = ornstein_uhlenbeck_step(
+                random[i, OU_TURBULENCE + j], e[E_TURBULENCE_A], e[E_TURBULENCE_B],
+                turbulence_noise[turbulence_k, i, j])
+        for j in range(OU_COLUMNS - OU_GUSTS):
+            random[i, OU_GUSTS + j] = ornstein_uhlenbeck_step(
+                random[i, OU_GUSTS + j], e[E_GUST_A], e[E_GUST_B], gust_noise[gust_k, i, j])
+        below_ground, at_wall = evaluate_environment(ground_model, y, vehicle[i], e, random[i], h)
+        if crashed:
+            continue
+        code = -1  # the last listed cause wins
+        if below_ground or contact == HARD_LANDING:
+            code = GROUND
+        if at_wall:
+            code = WALL
+        for j in range(STATE_SIZE):
+            if not math.isfinite(y[j]):
+                code = NON_FINITE
+        if code >= 0:
+            status[i, 0] = True
+            crash_code[i] = code
+            y[3:6] = 0.0    # v
+            y[10:13] = 0.0  # ω
 
 
 class BatchPlant:
@@ -103,6 +346,13 @@ class BatchPlant:
         params: one :class:`PlantParams` per flight; ``physics_rate_hz``, ``sensor.rate_hz`` and
             ``ground_effect.model`` must agree across the batch.
         seeds: one seed per flight (turbulence, gusts and sensor noise streams).
+
+    Attributes:
+        state: (B, 17) states (:mod:`.rigid_body`), advanced in place by :meth:`step`.
+        rotor_command_n: (B, 4) rotor commands [N] (:meth:`set_rotor_command`).
+        crashed: (B,) bool, the flight crashed (its state is frozen).
+        standing: (B,) bool, the vehicle stands on its landing gear (after the last step).
+        true_disturbance: (B, 6) the true disturbance at the current state (module docstring).
     """
 
     def __init__(self, params: list[PlantParams], seeds: list[int]) -> None:
@@ -118,51 +368,25 @@ class BatchPlant:
                     raise ValueError(f"BatchPlant: {name} differs across the batch ({a} vs {b})")
         self.params = params
         self.dt_s = 1.0 / first.physics_rate_hz
-        self.vehicle = BatchVehicle.stack([p.vehicle for p in params])
-        self._ground = first.ground_effect
-        self._ground_height = _column([p.ground_effect.ground_height_m for p in params])
-        wall = [p.wall for p in params]
-        self._wall_on = _column([w.enabled for w in wall], bool)
-        self._wall_point = _column([w.point_m for w in wall])
-        normal = _column([w.normal for w in wall])
-        self._wall_normal = normal / np.linalg.norm(normal, axis=1, keepdims=True)
-        self._wall_suction = _column([w.suction_coefficient for w in wall])
-        self._wall_inflow = _column([w.inflow_coefficient for w in wall])
-        self._wall_min_d = _column([w.min_distance_m for w in wall])
-        turb = [p.turbulence for p in params]
-        self._turb_on = _column([t.enabled for t in turb])[:, None]
-        self._turb_base = _column([t.base_intensity for t in turb])
-        self._turb_wall = _column([t.wall_intensity for t in turb])
-        self._turb_ground = _column([t.ground_intensity for t in turb])
-        self._turbulence = OrnsteinUhlenbeck(seeds, "turbulence", 6,
-                                             _column([t.correlation_time_s for t in turb]),
-                                             self.dt_s)
-        gusts = [p.gusts for p in params]
-        self._gust_on = _column([g.enabled for g in gusts])[:, None]
-        self._wind_mean = _column([g.mean_wind_mps for g in gusts])
-        self._gust_sigma = _column([g.intensity_mps for g in gusts])
-        self._gusts = OrnsteinUhlenbeck(seeds, "gusts", 3,
-                                        _column([g.correlation_time_s for g in gusts]), self.dt_s)
-        self._drag = _column([p.drag_nspm for p in params])
-        contact = [p.ground_contact for p in params]
-        self._gear_on = _column([c.enabled for c in contact], bool)
-        self._gear_height = _column([c.gear_height_m for c in contact])
-        self._touchdown_speed = _column([c.max_touchdown_speed_mps for c in contact])
-        self._touchdown_tilt = _column([c.max_touchdown_tilt_rad for c in contact])
-        self._const_force = _column([p.constant_force_world_n for p in params])
-        self._const_torque = _column([p.constant_torque_body_nm for p in params])
+        self.vehicle = vehicle_table([p.vehicle for p in params])
+        self._ground_model = first.ground_effect.model_index
+        self._environment = environment_table(params, self.dt_s)
+        self._turbulence_noise = NormalStream(seeds, "turbulence", OU_GUSTS - OU_TURBULENCE)
+        self._gust_noise = NormalStream(seeds, "gusts", OU_COLUMNS - OU_GUSTS)
+        # Both processes start in their stationary distribution.
+        self._random = np.hstack([self._turbulence_noise.draw(), self._gust_noise.draw()])
         self._sensor = ViconOdometry([p.sensor for p in params], seeds)
-        self.state = hover_state(self.vehicle, _column([p.initial_position_m for p in params]),
-                                 _column([p.initial_yaw_rad for p in params]))
+        self.state = hover_state(self.vehicle,
+                                 np.array([p.initial_position_m for p in params], dtype=float),
+                                 np.array([p.initial_yaw_rad for p in params], dtype=float))
         self.rotor_command_n = self.state[:, ROTOR].copy()
-        self.crashed = np.zeros(len(params), dtype=bool)
-        self.crash_cause = np.full(len(params), "", dtype=object)
-        """(B,) one of :data:`CRASH_CAUSES` for a crashed flight, "" otherwise."""
-        self.standing = np.zeros(len(params), dtype=bool)
-        """(B,) the vehicle stands on its landing gear (after the last step)."""
+        self._status = np.zeros((len(params), 2), dtype=bool)
+        self.crashed, self.standing = self._status[:, 0], self._status[:, 1]
+        self._crash_code = np.full(len(params), -1, dtype=np.int64)
         self.steps = 0
-        self.true_disturbance = np.zeros((len(params), 6))
-        self._environment = self._evaluate_environment()
+        self._held = np.zeros((len(params), HELD_COLUMNS))
+        self.true_disturbance = self._held[:, H_TRUTH:H_TRUTH + 6]
+        self.refresh_environment()
 
     @property
     def time_s(self) -> float:
@@ -174,72 +398,33 @@ class BatchPlant:
         """Number of flights B."""
         return self.state.shape[0]
 
+    @property
+    def crash_cause(self) -> np.ndarray:
+        """(B,) one of :data:`CRASH_CAUSES` for a crashed flight, "" otherwise."""
+        return np.array([CRASH_CAUSES[code] if code >= 0 else "" for code in self._crash_code],
+                        dtype=object)
+
     def set_rotor_command(self, rotor_thrust_n: np.ndarray) -> None:
         """Rotor thrust commands (B, 4) [N], held until the next call (clamped by the motors)."""
-        self.rotor_command_n = np.where(np.isfinite(rotor_thrust_n), rotor_thrust_n, 0.0)
+        command = np.empty((self.size, 4))
+        command[:] = np.where(np.isfinite(rotor_thrust_n), rotor_thrust_n, 0.0)
+        self.rotor_command_n = command
 
-    def _evaluate_environment(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-rotor thrust gains (B, 4), external acceleration (B, 3, world, m/s²) and angular
-        acceleration (B, 3, body, rad/s²).
-
-        Also updates :attr:`true_disturbance` for the current state.
-        """
-        v = self.vehicle
-        y = self.state
-        r = quat_to_matrix(y[:, QUAT])
-        rotor_offset = np.matmul(v.rotor_body_m, np.transpose(r, (0, 2, 1)))  # (B, 4, 3) world
-        rotor_pos = y[:, None, POS] + rotor_offset
-        height = rotor_pos[:, :, 2] - self._ground_height[:, None]
-        gain = ground_effect_gain(self._ground, height, v.rotor_radius_m, v.arm_length_m)
-        mean_ground_gain = gain.mean(axis=1, keepdims=True)
-        distance = rotor_wall_distance_m(rotor_pos[:, :, :2], self._wall_point, self._wall_normal)
-        proximity = wall_proximity(distance, v.rotor_radius_m, self._wall_min_d, self._wall_on)
-        gain = gain * wall_thrust_gain(proximity, self._wall_inflow)
-        rotor = y[:, ROTOR]
-        force = wall_suction_force_n(proximity, rotor, self._wall_suction, self._wall_normal)
-        wind = self._wind_mean + self._gust_on * self._gust_sigma * self._gusts.value
-        air_body = np.einsum("bji,bj->bi", r, y[:, VEL] - wind)
-        force -= np.einsum("bij,bj->bi", r, self._drag * air_body)
-        force += self._const_force
-        sigma = self._turb_on * (self._turb_base
-                                 + self._turb_wall * proximity.sum(axis=1, keepdims=True)
-                                 + self._turb_ground * (mean_ground_gain - 1.0))
-        turbulence = sigma * self._turbulence.value
-        force += v.mass_kg * turbulence[:, :3]
-        torque = v.inertia_kgm2 * turbulence[:, 3:] + self._const_torque
-        extra = np.einsum("bij,bj->bi", v.allocation, (gain - 1.0) * rotor)
-        self.true_disturbance[:, :3] = (r[:, :, 2] * extra[:, :1] + force) / v.mass_kg
-        self.true_disturbance[:, 3:] = (extra[:, 1:] + torque) / v.inertia_kgm2
-        self._rotor_distance = distance
-        self._rotor_height = height
-        return gain, force / v.mass_kg, torque / v.inertia_kgm2
+    def refresh_environment(self) -> None:
+        """Re-evaluate the environment held over the next step (and :attr:`true_disturbance`)
+        at the current state — after changing :attr:`state` from outside."""
+        evaluate_environments(self._ground_model, self.state, self.vehicle, self._environment,
+                              self._random, self._held)
 
     def step(self) -> None:
-        """Advance every flight by one physics step."""
-        gain, accel, angular_accel = self._environment
-        y_next = rk4_step(self.vehicle, self.state, self.dt_s, self.rotor_command_n,
-                          gain, accel, angular_accel)
-        self.state = np.where(self.crashed[:, None], self.state, y_next)
-        contact = resolve_ground_contact(self.state, self._ground_height,
-                                         self._gear_on & ~self.crashed, self._gear_height,
-                                         self._touchdown_speed, self._touchdown_tilt)
-        self.state, self.standing = contact.state, contact.standing
+        """Advance every flight by one physics step (one :func:`step_flights` call)."""
+        turbulence_k = self._turbulence_noise.next_index()
+        gust_k = self._gust_noise.next_index()
+        step_flights(self.dt_s, self._ground_model, self.state, self.rotor_command_n,
+                     self.vehicle, self._environment, self._random,
+                     self._turbulence_noise.buffer, turbulence_k, self._gust_noise.buffer,
+                     gust_k, self._held, self._status, self._crash_code)
         self.steps += 1
-        self._turbulence.step()
-        self._gusts.step()
-        self._environment = self._evaluate_environment()
-        causes = (np.any(self._rotor_height < 0.0, axis=1) | contact.hard_landing,
-                  self._wall_on & np.any(self._rotor_distance < self.vehicle.rotor_radius_m,
-                                         axis=1),
-                  ~np.all(np.isfinite(self.state), axis=1))
-        hit = causes[0] | causes[1] | causes[2]
-        newly = hit & ~self.crashed
-        if np.any(newly):
-            for name, flagged in zip(CRASH_CAUSES, causes):
-                self.crash_cause[newly & flagged] = name  # the last listed cause wins
-            self.crashed |= newly
-            self.state[newly, VEL] = 0.0
-            self.state[newly, OMEGA] = 0.0
 
     def measure(self) -> Odometry:
         """An odometry sample of the current state (call once per odometry period)."""
