@@ -28,14 +28,21 @@ velocities are calculated", and the on-board IMU supplies the attitude. The mode
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..jit import kernel
 from ..noise import NormalStream, stream_rng
 from ..pose_twist import PoseTwistEstimator
-from ..rotations import quat_multiply, quat_to_matrix, small_rotation_quat
-from .rigid_body import OMEGA, POS, QUAT
+from .rigid_body import (
+    POS,
+    QUAT,
+    quaternion_product,
+    rotation_matrix,
+    rotation_vector_quaternion,
+)
 
 
 @dataclass(frozen=True)
@@ -86,8 +93,74 @@ class Odometry:
 
     def velocity_world_mps(self) -> np.ndarray:
         """Linear velocity rotated into the world frame (B, 3)."""
-        r = quat_to_matrix(self.orientation_wxyz)
-        return np.einsum("bij,bj->bi", r, self.velocity_body_mps)
+        out = np.empty_like(self.velocity_body_mps)
+        rotate_into_world(self.orientation_wxyz, self.velocity_body_mps, out)
+        return out
+
+
+@kernel
+def rotate_into_world(orientation_wxyz: np.ndarray, body: np.ndarray, world: np.ndarray) -> None:
+    """``world = R body`` per row, R world←body of the unit quaternions (B, 4); (B, 3) each."""
+    for i in range(body.shape[0]):
+        r = rotation_matrix(orientation_wxyz[i, 0], orientation_wxyz[i, 1],
+                            orientation_wxyz[i, 2], orientation_wxyz[i, 3])
+        for k in range(3):
+            world[i, k] = (r[3 * k] * body[i, 0] + r[3 * k + 1] * body[i, 1]
+                           + r[3 * k + 2] * body[i, 2])
+
+
+@kernel
+def rotate_into_body(orientation_wxyz: np.ndarray, world: np.ndarray, body: np.ndarray) -> None:
+    """``body = Rᵀ world`` per row, R world←body of the unit quaternions (B, 4); (B, 3) each."""
+    for i in range(world.shape[0]):
+        r = rotation_matrix(orientation_wxyz[i, 0], orientation_wxyz[i, 1],
+                            orientation_wxyz[i, 2], orientation_wxyz[i, 3])
+        for k in range(3):
+            body[i, k] = r[k] * world[i, 0] + r[3 + k] * world[i, 1] + r[6 + k] * world[i, 2]
+
+
+@kernel
+def measure_odometry(state: np.ndarray, noise: np.ndarray, sigma: np.ndarray, rate_hz: float,
+                     last_position: np.ndarray, first: bool, position: np.ndarray,
+                     orientation: np.ndarray, velocity_world: np.ndarray,
+                     angular_velocity: np.ndarray) -> None:
+    """The measured pose, finite-difference velocity and gyro rate of B flights (module
+    docstring), each row of the outputs.
+
+    Args:
+        state: (B, 17) true states.
+        noise: (B, 9) standard-normal sample (position, attitude, gyro).
+        sigma: (B, 3) σ_p [m], σ_att [rad], σ_ω [rad/s].
+        rate_hz: odometry rate (the finite difference's 1/Δt).
+        last_position: (B, 3) the previous measured position, replaced by this one.
+        first: no previous sample: the velocity is the true velocity.
+        position, orientation, velocity_world, angular_velocity: (B, 3), (B, 4), (B, 3),
+            (B, 3) outputs.
+    """
+    for i in range(state.shape[0]):
+        xi, y = noise[i], state[i]
+        for j in range(3):
+            position[i, j] = y[j] + sigma[i, 0] * xi[j]
+            velocity_world[i, j] = (y[3 + j] if first
+                                    else (position[i, j] - last_position[i, j]) * rate_hz)
+            last_position[i, j] = position[i, j]
+            angular_velocity[i, j] = y[10 + j] + sigma[i, 2] * xi[6 + j]
+        error = rotation_vector_quaternion(sigma[i, 1] * xi[3], sigma[i, 1] * xi[4],
+                                           sigma[i, 1] * xi[5])
+        q = quaternion_product(y[6], y[7], y[8], y[9], error[0], error[1], error[2], error[3])
+        norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        for j in range(4):
+            orientation[i, j] = q[j] / norm
+
+
+@kernel
+def accumulate_velocity_error(velocity_world: np.ndarray, state: np.ndarray,
+                              squared_error: np.ndarray) -> None:
+    """``squared_error`` (B,) += ‖v_measured − v_true‖² per flight (true: ``state`` (B, 17))."""
+    for i in range(state.shape[0]):
+        d0, d1, d2 = (velocity_world[i, 0] - state[i, 3], velocity_world[i, 1] - state[i, 4],
+                      velocity_world[i, 2] - state[i, 5])
+        squared_error[i] += d0 * d0 + d1 * d1 + d2 * d2
 
 
 class ViconOdometry:
@@ -99,39 +172,35 @@ class ViconOdometry:
     """
 
     def __init__(self, params: list[SensorParams], seeds: list[int]) -> None:
-        self._sigma_p = np.array([p.position_noise_m for p in params])[:, None]
-        self._sigma_att = np.array([p.attitude_noise_rad for p in params])[:, None]
-        self._sigma_w = np.array([p.gyro_noise_radps for p in params])[:, None]
-        self._rate_hz = params[0].rate_hz
+        self._sigma = np.array([(p.position_noise_m, p.attitude_noise_rad, p.gyro_noise_radps)
+                                for p in params], dtype=float)
+        self._rate_hz = float(params[0].rate_hz)
         self._noise = NormalStream(seeds, "odometry", 9)
-        self._last_position: np.ndarray | None = None
+        self._last_position = np.zeros((len(params), 3))
         self._pose_only = np.array([p.pose_only for p in params])[:, None]
         self._twist = (PoseTwistEstimator(len(params), self._rate_hz)
                        if self._pose_only.any() else None)
         self._samples = 0
         self._velocity_sq_error = np.zeros(len(params))
 
-    def sample(self, state: np.ndarray, true_velocity_world: np.ndarray) -> Odometry:
+    def sample(self, state: np.ndarray) -> Odometry:
         """Measure ``state`` (B, 17); the first sample's velocity is the true velocity."""
-        xi = self._noise.draw()
-        position = state[:, POS] + self._sigma_p * xi[:, 0:3]
-        if self._last_position is None:
-            velocity_world = true_velocity_world.copy()
-        else:
-            velocity_world = (position - self._last_position) * self._rate_hz
-        self._last_position = position
-        q = quat_multiply(state[:, QUAT], small_rotation_quat(self._sigma_att * xi[:, 3:6]))
-        q = q / np.linalg.norm(q, axis=1, keepdims=True)
-        omega = state[:, OMEGA] + self._sigma_w * xi[:, 6:9]
+        b = state.shape[0]
+        position, q, velocity_world, omega = (np.empty((b, 3)), np.empty((b, 4)),
+                                              np.empty((b, 3)), np.empty((b, 3)))
+        k = self._noise.next_index()
+        measure_odometry(state, self._noise.buffer[k], self._sigma, self._rate_hz,
+                         self._last_position, self._samples == 0, position, q, velocity_world,
+                         omega)
         if self._twist is not None:
             self._twist.update(self._samples / self._rate_hz, position, q)
             velocity_world = np.where(self._pose_only, self._twist.velocity_world_mps,
                                       velocity_world)
             omega = np.where(self._pose_only, self._twist.angular_velocity_body_radps, omega)
         self._samples += 1
-        self._velocity_sq_error += np.sum((velocity_world - true_velocity_world) ** 2, axis=1)
-        r = quat_to_matrix(q)
-        velocity_body = np.einsum("bji,bj->bi", r, velocity_world)  # Rᵀ v
+        accumulate_velocity_error(velocity_world, state, self._velocity_sq_error)
+        velocity_body = np.empty((b, 3))
+        rotate_into_body(q, velocity_world, velocity_body)
         return Odometry(position, q, velocity_body, omega)
 
     def velocity_rms_error_mps(self) -> np.ndarray:

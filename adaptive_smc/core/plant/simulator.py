@@ -72,7 +72,6 @@ from .rigid_body import (
     V_MASS,
     V_ROTOR_BODY,
     V_ROTOR_RADIUS,
-    VEL,
     hover_state,
     rk4_step,
     rotation_matrix,
@@ -428,7 +427,7 @@ class BatchPlant:
 
     def measure(self) -> Odometry:
         """An odometry sample of the current state (call once per odometry period)."""
-        return self._sensor.sample(self.state, self.state[:, VEL])
+        return self._sensor.sample(self.state)
 
     def odometry_velocity_rms_error_mps(self) -> np.ndarray:
         """Per flight, the odometry velocity's RMS error against the truth so far [m/s]."""
