@@ -30,7 +30,6 @@ hover). Rigid-body terms the paper's model also omits (gyroscopic coupling, Eule
 motor lag) are not part of it; the estimate absorbs them too, and they are small near hover.
 """
 
-
 from __future__ import annotations
 
 import math
@@ -115,7 +114,6 @@ class PlantParams:
     initial_yaw_rad: float = 0.0
     constant_force_world_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
     constant_torque_body_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
 
 
 # Columns of the environment table: the per-flight constants of the environment.
