@@ -91,9 +91,7 @@ def hover_state(vehicle: np.ndarray, position_m: np.ndarray, yaw_rad: np.ndarray
 
 
 @kernel
-def rotation_matrix(w: float, x: float, y: float,
-                    z: float) -> tuple[float, float, float, float, float, float, float, float,
-                                       float]:
+def rotation_matrix(w: float, x: float, y: float, z: float) -> tuple[float, ...]:
     """Rotation matrix world←body of a unit quaternion, row-major ``(r00, r01, …, r22)``."""
     xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
     wx, wy, wz = w * x, w * y, w * z
@@ -118,7 +116,7 @@ def rotation_vector_quaternion(x: float, y: float,
     """Quaternion of the rotation vector ``(x, y, z)`` [rad] (exact exponential map)."""
     angle = math.sqrt(x * x + y * y + z * z)
     half = 0.5 * angle
-    scale = math.sin(half) / max(angle, 1e-300) if angle > 1e-12 else 0.5
+    scale = math.sin(half) / angle if angle > 1e-12 else 0.5
     return math.cos(half), x * scale, y * scale, z * scale
 
 

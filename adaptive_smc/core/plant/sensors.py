@@ -94,29 +94,24 @@ class Odometry:
     def velocity_world_mps(self) -> np.ndarray:
         """Linear velocity rotated into the world frame (B, 3)."""
         out = np.empty_like(self.velocity_body_mps)
-        rotate_into_world(self.orientation_wxyz, self.velocity_body_mps, out)
+        rotate_vectors(self.orientation_wxyz, self.velocity_body_mps, False, out)
         return out
 
 
 @kernel
-def rotate_into_world(orientation_wxyz: np.ndarray, body: np.ndarray, world: np.ndarray) -> None:
-    """``world = R body`` per row, R world←body of the unit quaternions (B, 4); (B, 3) each."""
-    for i in range(body.shape[0]):
+def rotate_vectors(orientation_wxyz: np.ndarray, vectors: np.ndarray, inverse: bool,
+                   out: np.ndarray) -> None:
+    """``out = R v`` (``Rᵀ v`` when ``inverse``) per row, R world←body of the unit quaternions
+    (B, 4); vectors and out (B, 3)."""
+    for i in range(vectors.shape[0]):
         r = rotation_matrix(orientation_wxyz[i, 0], orientation_wxyz[i, 1],
                             orientation_wxyz[i, 2], orientation_wxyz[i, 3])
         for k in range(3):
-            world[i, k] = (r[3 * k] * body[i, 0] + r[3 * k + 1] * body[i, 1]
-                           + r[3 * k + 2] * body[i, 2])
-
-
-@kernel
-def rotate_into_body(orientation_wxyz: np.ndarray, world: np.ndarray, body: np.ndarray) -> None:
-    """``body = Rᵀ world`` per row, R world←body of the unit quaternions (B, 4); (B, 3) each."""
-    for i in range(world.shape[0]):
-        r = rotation_matrix(orientation_wxyz[i, 0], orientation_wxyz[i, 1],
-                            orientation_wxyz[i, 2], orientation_wxyz[i, 3])
-        for k in range(3):
-            body[i, k] = r[k] * world[i, 0] + r[3 + k] * world[i, 1] + r[6 + k] * world[i, 2]
+            if inverse:  # row k of Rᵀ: column k of R
+                a, b, c = r[k], r[3 + k], r[6 + k]
+            else:
+                a, b, c = r[3 * k], r[3 * k + 1], r[3 * k + 2]
+            out[i, k] = a * vectors[i, 0] + b * vectors[i, 1] + c * vectors[i, 2]
 
 
 @kernel
@@ -188,8 +183,7 @@ class ViconOdometry:
         b = state.shape[0]
         position, q, velocity_world, omega = (np.empty((b, 3)), np.empty((b, 4)),
                                               np.empty((b, 3)), np.empty((b, 3)))
-        k = self._noise.next_index()
-        measure_odometry(state, self._noise.buffer[k], self._sigma, self._rate_hz,
+        measure_odometry(state, self._noise.draw(), self._sigma, self._rate_hz,
                          self._last_position, self._samples == 0, position, q, velocity_world,
                          omega)
         if self._twist is not None:
@@ -200,7 +194,7 @@ class ViconOdometry:
         self._samples += 1
         accumulate_velocity_error(velocity_world, state, self._velocity_sq_error)
         velocity_body = np.empty((b, 3))
-        rotate_into_body(q, velocity_world, velocity_body)
+        rotate_vectors(q, velocity_world, True, velocity_body)  # Rᵀ v
         return Odometry(position, q, velocity_body, omega)
 
     def velocity_rms_error_mps(self) -> np.ndarray:
