@@ -180,6 +180,16 @@ def test_crash_flag_when_flying_into_the_ground() -> None:
     np.testing.assert_array_equal(plant.state[0, VEL], 0.0)
 
 
+def test_a_diverged_state_is_a_non_finite_crash_of_that_flight_only() -> None:
+    plant = plant_with([QUIET, QUIET], rotor_n=VEHICLE.hover_thrust_n / 4)
+    plant.state[0, OMEGA] = (np.inf, 0.0, 0.0)
+    plant.step()
+    assert plant.crashed.tolist() == [True, False]
+    assert plant.crash_cause.tolist() == ["non-finite", ""]
+    np.testing.assert_array_equal(plant.state[0, VEL], 0.0)
+    assert np.all(np.isfinite(plant.state[1]))
+
+
 def run_noisy(seeds: list[int], steps: int = 300) -> tuple[np.ndarray, np.ndarray]:
     """Open-loop flight with every random process on (turbulence, gusts, sensor noise)."""
     params = dataclasses.replace(PlantParams(), gusts=dataclasses.replace(
