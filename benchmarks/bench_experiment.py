@@ -4,7 +4,7 @@ the same run.
 Prints:
 * the paper's experiment (3 cases × 12 flights × 80 s, RK4 at 500 Hz, odometry 100 Hz), one
   formulation, simulation only and end to end (bags, figures, summary), and its ratio to real
-  time; baseline: the same physics stepped one flight at a time (an unbatched NumPy RK4 step,
+  time; baseline: the same physics stepped one flight at a time (a one-flight plant step,
   measured here and extrapolated to the experiment's step count);
 * one controller step (one vehicle), median and p99 over many steps, both formulations;
   baseline: a bare PD attitude/thrust law with the same input/output handling.
@@ -23,8 +23,8 @@ import numpy as np
 
 from adaptive_smc.core.controllers.asmc import AdaptiveSlidingModeController, ControllerParams
 from adaptive_smc.core.controllers.interface import ReferenceSample, VehicleState
-from adaptive_smc.core.plant.rigid_body import BatchVehicle, hover_state, rk4_step
-from adaptive_smc.core.vehicle import GRAVITY_MPS2, VehicleParams
+from adaptive_smc.core.plant.simulator import BatchPlant, PlantParams
+from adaptive_smc.core.vehicle import GRAVITY_MPS2
 from adaptive_smc.params.case_file import load_case
 from adaptive_smc.resources import paper_case_files
 from adaptive_smc.sim.batch import simulate_batch
@@ -40,13 +40,11 @@ def _timed_steps(step, n: int) -> np.ndarray:
     return times
 
 
-def unbatched_rk4_step_s(n: int = 3000) -> float:
-    """Median cost of one RK4 step of one vehicle (the plain NumPy baseline)."""
-    vehicle = BatchVehicle.stack([VehicleParams()])
-    y = hover_state(vehicle, np.zeros((1, 3)), np.zeros(1))
-    cmd, gain, zero = np.full((1, 4), 1.96), np.ones((1, 4)), np.zeros((1, 3))
-    return float(np.median(_timed_steps(
-        lambda i: rk4_step(vehicle, y, 0.002, cmd, gain, zero, zero), n)))
+def unbatched_plant_step_s(plant: PlantParams, n: int = 300) -> float:
+    """Median cost of one physics step (environment, RK4, contact) of one flight, open loop
+    from hover (``n`` steps: before the open-loop drift could end the flight)."""
+    one = BatchPlant([plant], [0])
+    return float(np.median(_timed_steps(lambda i: one.step(), n)))
 
 
 def controller_step_times(formulation: str, n: int = 20000) -> np.ndarray:
@@ -104,11 +102,11 @@ def main() -> None:
     specs = flight_specs(cases, args.flights, 0)
     duration = cases[0].duration_s
     steps = int(duration * cases[0].plant.physics_rate_hz)
-    rk4 = unbatched_rk4_step_s()
-    unbatched = rk4 * steps * len(specs)
+    step_s = unbatched_plant_step_s(cases[0].plant)
+    unbatched = step_s * steps * len(specs)
     print(f"\n== experiment: {len(cases)} cases × {args.flights} flights × {duration:.0f} s, "
           f"RK4 {cases[0].plant.physics_rate_hz:.0f} Hz ==")
-    print(f"  baseline: one unbatched RK4 step {rk4 * 1e6:.1f} µs → "
+    print(f"  baseline: a one-flight plant step {step_s * 1e6:.1f} µs → "
           f"{unbatched:.1f} s for the experiment's {steps * len(specs):,} flight-steps "
           "(physics alone, one flight at a time)")
     t0 = time.perf_counter()
