@@ -1,0 +1,154 @@
+"""Issue 10's figures: one flight, the experiment, a controller step, the comparison — compiled
+kernels against the NumPy implementation they replaced.
+
+The NumPy implementation no longer exists in the package (one implementation of each model),
+so its figures are *recorded*: ``benchmarks/numpy_baseline.json`` holds what issue 10 measured
+of it on a fresh clone, on the same 2-core machine (the best of its quiet runs); every run
+prints today's figure, the recorded one and their ratio. Cold figures use an empty kernel cache (a
+fresh ``ADAPTIVE_SMC_CACHE_DIR``) in a new process; warm ones a filled cache (a new process
+that loads the kernels) and, in-process, the second call.
+
+Usage: ``python benchmarks/bench_speed.py [--skip-compare]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from adaptive_smc.params.case_file import load_case
+from adaptive_smc.resources import paper_case_files
+from adaptive_smc.sim.batch import simulate_batch
+from adaptive_smc.sim.experiment import flight_specs
+
+HERE = Path(__file__).resolve().parent
+BASELINE = HERE / "numpy_baseline.json"
+ROOT = HERE.parent
+ONE_FLIGHT = """
+import time
+from adaptive_smc.params.case_file import load_case
+from adaptive_smc.resources import paper_case_files
+from adaptive_smc.sim.experiment import flight_specs
+from adaptive_smc.sim.batch import simulate_batch
+case = load_case(paper_case_files()[2])
+spec = flight_specs([case], 1, 0)
+for _ in range(2):
+    t0 = time.perf_counter()
+    simulate_batch(spec, case.duration_s)
+    print(time.perf_counter() - t0, flush=True)
+"""
+
+
+def _env(cache: str | None) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    if cache is not None:
+        env["ADAPTIVE_SMC_CACHE_DIR"] = cache
+    return env
+
+
+def one_flight_s(cache: str | None) -> tuple[float, float]:
+    """(first call, second call) [s] of one 80-s case-3 flight in a new process."""
+    out = subprocess.run([sys.executable, "-c", ONE_FLIGHT], env=_env(cache), check=True,
+                         capture_output=True, text=True).stdout.split()
+    return float(out[0]), float(out[1])
+
+
+def command_s(args: list[str], cache: str | None = None) -> float:
+    """Wall time [s] of an ``adaptive-smc`` command in a new process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "adaptive_smc.cli", *args, "--out", tmp],
+                       env=_env(cache), check=True, capture_output=True, cwd=ROOT)
+        return time.perf_counter() - t0
+
+
+def experiment_simulation_s(flights: int = 12) -> float:
+    """The experiment's simulation alone (3 cases × ``flights``), in this process, warm."""
+    cases = [load_case(p) for p in paper_case_files()]
+    specs = flight_specs(cases, flights, 0)
+    simulate_batch(specs[:1], 0.1)  # load the kernels
+    t0 = time.perf_counter()
+    simulate_batch(specs, cases[0].duration_s)
+    return time.perf_counter() - t0
+
+
+def controller_step_us() -> dict[str, float]:
+    """Median and p99 [µs] of one ASMC step, one vehicle, both formulations, and the PD
+    baseline of :mod:`bench_experiment`."""
+    sys.path.insert(0, str(HERE))
+    from bench_experiment import controller_step_times, pd_baseline_times
+
+    out = {"pd_median_us": float(np.median(pd_baseline_times())) * 1e6}
+    for formulation in ("paper", "cascaded"):
+        t = controller_step_times(formulation)
+        out[f"{formulation}_median_us"] = float(np.median(t)) * 1e6
+        out[f"{formulation}_p99_us"] = float(np.percentile(t, 99)) * 1e6
+    return out
+
+
+def measure(skip_compare: bool) -> dict[str, float]:
+    figures: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as cache:
+        figures["one_flight_cold_s"], figures["one_flight_in_process_warm_s"] = one_flight_s(
+            cache)
+        figures["one_flight_cached_s"], _ = one_flight_s(cache)
+    figures["experiment_simulation_s"] = experiment_simulation_s()
+    figures["experiment_cli_s"] = command_s(["experiment", "--flights", "12"])
+    figures.update(controller_step_us())
+    if not skip_compare:
+        figures["compare_cli_s"] = command_s(["compare", "--flights", "12"])
+    return figures
+
+
+ROWS = (
+    ("one_flight_cold_s", "one case-3 flight (80 s), empty cache, first call", "s", None),
+    ("one_flight_cached_s", "one case-3 flight, new process, cache filled", "s", None),
+    ("one_flight_in_process_warm_s", "one case-3 flight, second call in a process", "s", 0.4),
+    ("experiment_simulation_s", "experiment simulation (36 flights × 80 s)", "s", 2.0),
+    ("experiment_cli_s", "adaptive-smc experiment --flights 12, end to end", "s", 10.0),
+    ("paper_median_us", "controller step, paper, median", "µs", 10.0),
+    ("paper_p99_us", "controller step, paper, p99", "µs", 25.0),
+    ("cascaded_median_us", "controller step, cascaded, median", "µs", 10.0),
+    ("cascaded_p99_us", "controller step, cascaded, p99", "µs", 25.0),
+    ("pd_median_us", "bare PD law (same input handling), median", "µs", None),
+    ("compare_cli_s", "adaptive-smc compare --flights 12, end to end", "s", 60.0),
+)
+
+
+def report(figures: dict[str, float], baseline: dict) -> None:
+    recorded = baseline.get("figures", {})
+    print(f"baseline: NumPy implementation at {baseline.get('commit', '?')} "
+          f"({baseline.get('note', '')})")
+    print(f"{'figure':52s} {'now':>10s} {'NumPy':>10s} {'speed-up':>9s} {'target':>8s}")
+    for key, label, unit, target in ROWS:
+        if key not in figures:
+            continue
+        now, then = figures[key], recorded.get(key)
+        ratio = f"{then / now:8.1f}×" if then else "        –"
+        print(f"{label:52s} {now:8.3g} {unit:2s}"
+              f" {f'{then:8.3g} {unit}' if then else '         –':>10s} {ratio}"
+              f" {f'≤ {target:g}' if target else '':>8s}")
+    if "one_flight_in_process_warm_s" in figures:
+        print(f"one flight: {80.0 / figures['one_flight_in_process_warm_s']:.0f}× real time warm "
+              "(target ≥ 200×)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--skip-compare", action="store_true",
+                        help="leave out adaptive-smc compare (minutes with NumPy)")
+    args = parser.parse_args()
+    figures = measure(args.skip_compare)
+    report(figures, json.loads(BASELINE.read_text()) if BASELINE.exists() else {})
+
+
+if __name__ == "__main__":
+    main()
