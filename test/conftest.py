@@ -6,6 +6,13 @@ from __future__ import annotations
 
 import importlib.util
 
+from hypothesis import settings
+
+# No per-example deadline: a property's first example may compile kernels (seconds, once per
+# source version: adaptive_smc.core.jit), and timing belongs in benchmarks/, not in tests.
+settings.register_profile("adaptive_smc", deadline=None)
+settings.load_profile("adaptive_smc")
+
 if importlib.util.find_spec("rclpy") is not None:
     from ros_harness import node_launcher, ros_client, ros_session  # noqa: F401
 

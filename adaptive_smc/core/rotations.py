@@ -18,7 +18,6 @@ import math
 import numpy as np
 
 from .jit import kernel
-from .numeric import BATCH
 
 # --- compiled scalar forms (one vehicle's components; also called inside other kernels) ----
 
@@ -58,6 +57,36 @@ def euler_rates_from_body_rates(roll: float, pitch: float, p: float, q: float,
     return p + qs_rc * math.sin(pitch) / cp, q * cr - r * sr, qs_rc / cp
 
 
+@kernel
+def rotation_matrix(w: float, x: float, y: float, z: float) -> tuple[float, ...]:
+    """Rotation matrix world←body of a unit quaternion, row-major ``(r00, r01, …, r22)``."""
+    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    return (1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy),
+            2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx),
+            2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy))
+
+
+@kernel
+def quaternion_product(pw: float, px: float, py: float, pz: float, qw: float, qx: float,
+                       qy: float, qz: float) -> tuple[float, float, float, float]:
+    """Hamilton product ``p ⊗ q`` of quaternions ``[w, x, y, z]``."""
+    return (pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw)
+
+
+@kernel
+def rotation_vector_quaternion(x: float, y: float,
+                               z: float) -> tuple[float, float, float, float]:
+    """Quaternion of the rotation vector ``(x, y, z)`` [rad] (exact exponential map)."""
+    angle = math.sqrt(x * x + y * y + z * z)
+    half = 0.5 * angle
+    scale = math.sin(half) / angle if angle > 1e-12 else 0.5
+    return math.cos(half), x * scale, y * scale, z * scale
+
+
 # --- component-wise forms (ops: SCALAR or BATCH) -------------------------------------------
 
 def euler_from_quaternion_ops(ops, w, x, y, z) -> tuple:
@@ -91,18 +120,58 @@ def euler_rates_from_body_rates_ops(ops, roll, pitch, p, q, r) -> list:
     return [p + qs_rc * ops.sin(pitch) / cp, q * cr - r * sr, qs_rc / cp]
 
 
-# --- array forms ---------------------------------------------------------------------------
+# --- array forms (..., k): loops over the compiled scalar forms -----------------------------
+
+def _rows(a: np.ndarray, width: int) -> np.ndarray:
+    """``a`` (..., width) as a C-contiguous float (n, width) array (the kernels' one layout)."""
+    return np.ascontiguousarray(a, dtype=float).reshape(-1, width)
+
+
+@kernel
+def _quat_multiply_rows(p: np.ndarray, q: np.ndarray, out: np.ndarray) -> None:
+    for i in range(p.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = quaternion_product(
+            p[i, 0], p[i, 1], p[i, 2], p[i, 3], q[i, 0], q[i, 1], q[i, 2], q[i, 3])
+
+
+@kernel
+def _quat_to_matrix_rows(q: np.ndarray, out: np.ndarray) -> None:
+    for i in range(q.shape[0]):
+        r = rotation_matrix(q[i, 0], q[i, 1], q[i, 2], q[i, 3])
+        for k in range(9):
+            out[i, k] = r[k]
+
+
+@kernel
+def _quat_to_euler_rows(q: np.ndarray, out: np.ndarray) -> None:
+    for i in range(q.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = euler_from_quaternion(q[i, 0], q[i, 1], q[i, 2],
+                                                                q[i, 3])
+
+
+@kernel
+def _euler_to_quat_rows(euler: np.ndarray, out: np.ndarray) -> None:
+    for i in range(euler.shape[0]):
+        w, x, y, z = quaternion_from_euler(euler[i, 0], euler[i, 1], euler[i, 2])
+        norm = math.sqrt(w * w + x * x + y * y + z * z)
+        sign = -1.0 if w < 0.0 else 1.0
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = (sign * w / norm, sign * x / norm,
+                                                      sign * y / norm, sign * z / norm)
+
+
+@kernel
+def _rotvec_to_quat_rows(rotvec: np.ndarray, out: np.ndarray) -> None:
+    for i in range(rotvec.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = rotation_vector_quaternion(
+            rotvec[i, 0], rotvec[i, 1], rotvec[i, 2])
+
 
 def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Hamilton product ``p ⊗ q`` of ``(..., 4)`` quaternions ``[w, x, y, z]``."""
-    pw, px, py, pz = np.moveaxis(p, -1, 0)
-    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
-    return np.stack([
-        pw * qw - px * qx - py * qy - pz * qz,
-        pw * qx + px * qw + py * qz - pz * qy,
-        pw * qy - px * qz + py * qw + pz * qx,
-        pw * qz + px * qy - py * qx + pz * qw,
-    ], axis=-1)
+    """Hamilton product ``p ⊗ q`` of ``(..., 4)`` quaternions ``[w, x, y, z]`` (broadcast)."""
+    p, q = np.broadcast_arrays(np.asarray(p, dtype=float), np.asarray(q, dtype=float))
+    out = np.empty(p.shape)
+    _quat_multiply_rows(_rows(p, 4), _rows(q, 4), out.reshape(-1, 4))
+    return out
 
 
 def quat_normalize(q: np.ndarray) -> np.ndarray:
@@ -113,24 +182,26 @@ def quat_normalize(q: np.ndarray) -> np.ndarray:
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix world←body ``(..., 3, 3)`` of unit quaternions ``(..., 4)``."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
-    wx, wy, wz = w * x, w * y, w * z
-    flat = np.stack([1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
-                     2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
-                     2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)], axis=-1)
-    return flat.reshape(flat.shape[:-1] + (3, 3))
+    q = np.asarray(q, dtype=float)
+    out = np.empty(q.shape[:-1] + (3, 3))
+    _quat_to_matrix_rows(_rows(q, 4), out.reshape(-1, 9))
+    return out
 
 
 def quat_to_euler_zyx(q: np.ndarray) -> np.ndarray:
     """Euler ZYX angles ``(..., 3) = [φ, θ, ψ]`` [rad] of unit quaternions ``(..., 4)``."""
-    return np.stack(euler_from_quaternion_ops(BATCH, *np.moveaxis(q, -1, 0)), axis=-1)
+    q = np.asarray(q, dtype=float)
+    out = np.empty(q.shape[:-1] + (3,))
+    _quat_to_euler_rows(_rows(q, 4), out.reshape(-1, 3))
+    return out
 
 
 def euler_zyx_to_quat(euler: np.ndarray) -> np.ndarray:
     """Unit quaternions ``(..., 4)`` (w ≥ 0) of Euler ZYX angles ``(..., 3)`` [rad]."""
-    return quat_normalize(np.stack(quaternion_from_euler_ops(BATCH, *np.moveaxis(euler, -1, 0)),
-                                   axis=-1))
+    euler = np.asarray(euler, dtype=float)
+    out = np.empty(euler.shape[:-1] + (4,))
+    _euler_to_quat_rows(_rows(euler, 3), out.reshape(-1, 4))
+    return out
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
@@ -140,10 +211,10 @@ def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
 
 def small_rotation_quat(rotvec: np.ndarray) -> np.ndarray:
     """Quaternion of a rotation vector ``(..., 3)`` [rad] (exact exponential map)."""
-    angle = np.linalg.norm(rotvec, axis=-1, keepdims=True)
-    half = 0.5 * angle
-    scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-300), 0.5)
-    return np.concatenate([np.cos(half), rotvec * scale], axis=-1)
+    rotvec = np.asarray(rotvec, dtype=float)
+    out = np.empty(rotvec.shape[:-1] + (4,))
+    _rotvec_to_quat_rows(_rows(rotvec, 3), out.reshape(-1, 4))
+    return out
 
 
 def quat_to_rotvec(q: np.ndarray) -> np.ndarray:

@@ -28,10 +28,7 @@ and holds them over the four RK4 stages (they vary on a scale of centimetres, th
 vehicle by ≈ 1 mm), which keeps the integrator cheap.
 
 The integrator is a compiled kernel (:mod:`adaptive_smc.core.jit`) on one flight's state row;
-the vehicle constants it needs are a row of :func:`vehicle_table` (columns ``V_*``). The
-scalar quaternion kernels here (:func:`rotation_matrix`, :func:`quaternion_product`,
-:func:`rotation_vector_quaternion`) are the compiled forms of :mod:`..rotations`' array
-functions ``quat_to_matrix``, ``quat_multiply`` and ``small_rotation_quat``, same convention.
+the vehicle constants it needs are a row of :func:`vehicle_table` (columns ``V_*``).
 """
 
 from __future__ import annotations
@@ -88,36 +85,6 @@ def hover_state(vehicle: np.ndarray, position_m: np.ndarray, yaw_rad: np.ndarray
     y[:, 9] = np.sin(0.5 * yaw_rad)
     y[:, ROTOR] = vehicle[:, V_MASS, None] * GRAVITY_MPS2 / 4.0
     return y
-
-
-@kernel
-def rotation_matrix(w: float, x: float, y: float, z: float) -> tuple[float, ...]:
-    """Rotation matrix world←body of a unit quaternion, row-major ``(r00, r01, …, r22)``."""
-    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
-    wx, wy, wz = w * x, w * y, w * z
-    return (1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy),
-            2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx),
-            2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy))
-
-
-@kernel
-def quaternion_product(pw: float, px: float, py: float, pz: float, qw: float, qx: float,
-                       qy: float, qz: float) -> tuple[float, float, float, float]:
-    """Hamilton product ``p ⊗ q`` of quaternions ``[w, x, y, z]``."""
-    return (pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw)
-
-
-@kernel
-def rotation_vector_quaternion(x: float, y: float,
-                               z: float) -> tuple[float, float, float, float]:
-    """Quaternion of the rotation vector ``(x, y, z)`` [rad] (exact exponential map)."""
-    angle = math.sqrt(x * x + y * y + z * z)
-    half = 0.5 * angle
-    scale = math.sin(half) / angle if angle > 1e-12 else 0.5
-    return math.cos(half), x * scale, y * scale, z * scale
 
 
 @kernel

@@ -36,13 +36,8 @@ import numpy as np
 from ..jit import kernel
 from ..noise import NormalStream, stream_rng
 from ..pose_twist import PoseTwistEstimator
-from .rigid_body import (
-    POS,
-    QUAT,
-    quaternion_product,
-    rotation_matrix,
-    rotation_vector_quaternion,
-)
+from ..rotations import quaternion_product, rotation_matrix, rotation_vector_quaternion
+from .rigid_body import POS, QUAT
 
 
 @dataclass(frozen=True)

@@ -54,6 +54,7 @@ from ..aerodynamics.wall_effect import (
 )
 from ..jit import kernel
 from ..noise import NormalStream
+from ..rotations import rotation_matrix
 from ..vehicle import VehicleParams
 from .ground_contact import (
     AIRBORNE,
@@ -73,7 +74,6 @@ from .rigid_body import (
     V_ROTOR_RADIUS,
     hover_state,
     rk4_step,
-    rotation_matrix,
     vehicle_table,
 )
 from .sensors import Odometry, SensorParams, ViconOdometry
