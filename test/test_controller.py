@@ -1,6 +1,6 @@
 """The ASMC (adaptive_smc.core.controllers.asmc) against the paper's equations and the brief's
-corrections (§4): the 6×6 G(x) inverse, graceful handling of extreme inputs on the float (B = 1)
-and array (B > 1) paths, the tilt reference (fix 2) and closed-loop convergence, the boundary
+corrections (§4): the 6×6 G(x) inverse, graceful handling of extreme inputs alone (B = 1) and
+in a batch (B > 1), the tilt reference (fix 2) and closed-loop convergence, the boundary
 layer, and the adaptation switch."""
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ from adaptive_smc.core.controllers.asmc import (
     tilt_reference,
 )
 from adaptive_smc.core.controllers.interface import ControlOutput, ReferenceSample, VehicleState
-from adaptive_smc.core.numeric import BATCH, SCALAR
 from adaptive_smc.core.plant.sensors import SensorParams
 from adaptive_smc.core.plant.simulator import PlantParams
 from adaptive_smc.core.rotations import euler_zyx_to_quat
@@ -212,7 +211,7 @@ def test_rotor_thrusts_are_the_allocation_of_the_wrench(formulation: str) -> Non
     assert out.saturated.any() and not out.saturated.all()  # the sample exercises both
 
 
-# --- (b) graceful handling, float path (B = 1) and array path (B > 1) -------------------------
+# --- (b) graceful handling, alone (B = 1) and in a batch (B > 1) -----------------------------
 
 finite_big = st.floats(-1e6, 1e6)
 NON_FINITE = (math.nan, math.inf, -math.inf)
@@ -242,7 +241,7 @@ def batch_of(states: list[dict]) -> VehicleState:
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 @settings(max_examples=40, deadline=None)
 @given(states=st.lists(extreme_state, min_size=2, max_size=6))
-def test_extreme_states_give_finite_outputs_on_both_paths(formulation: str,
+def test_extreme_states_give_finite_outputs_alone_and_in_a_batch(formulation: str,
                                                           states: list[dict]) -> None:
     b = len(states)
     state = batch_of(states)
@@ -331,7 +330,7 @@ def test_positive_x_error_gives_negative_pitch_reference() -> None:
     phi_r, theta_r, _ = out.euler_reference_rad[0]
     assert theta_r < 0.0
     assert phi_r == pytest.approx(0.0, abs=1e-12)
-    phi_r, theta_r = tilt_reference(SCALAR, -1.0, 0.0, 0.0, 0.5)
+    phi_r, theta_r = tilt_reference(-1.0, 0.0, 0.0, 0.5)
     assert theta_r < 0.0 and phi_r == pytest.approx(0.0, abs=1e-15)
 
 
@@ -349,22 +348,17 @@ def test_tilt_reference_inverts_small_angle_dynamics(yaw_deg: float) -> None:
     psi = math.radians(yaw_deg)
     M = np.array([[math.cos(psi), math.sin(psi)], [math.sin(psi), -math.cos(psi)]])
     for a in ([0.3, 0.0], [0.0, -0.2], [-0.15, 0.25]):
-        phi_r, theta_r = tilt_reference(SCALAR, a[0], a[1], psi, 0.5)
+        phi_r, theta_r = tilt_reference(a[0], a[1], psi, 0.5)
         np.testing.assert_allclose(GRAVITY_MPS2 * M @ [theta_r, phi_r], a, atol=1e-12)
         # and the full Eq. (6)–(7) agree to first order in the tilt
         np.testing.assert_allclose(paper_horizontal_accel(phi_r, theta_r, psi), a, rtol=0.02,
                                    atol=2e-3)
 
 
-def test_tilt_reference_clips_and_batches() -> None:
-    phi_r, theta_r = tilt_reference(SCALAR, 100.0, -100.0, 0.0, 0.4)
+def test_tilt_reference_clips() -> None:
+    phi_r, theta_r = tilt_reference(100.0, -100.0, 0.0, 0.4)
     assert (phi_r, theta_r) == (0.4, 0.4)
-    a = np.array([[0.5, -20.0, 1.0], [0.2, 3.0, -1.0]])
-    yaw = np.array([0.3, 2.0, -2.5])
-    batch = np.array(tilt_reference(BATCH, a[0], a[1], yaw, 0.5))
-    for i in range(3):
-        np.testing.assert_allclose(tilt_reference(SCALAR, a[0, i], a[1, i], yaw[i], 0.5),
-                                   batch[:, i], rtol=1e-15)
+    assert tilt_reference(-100.0, 100.0, 0.0, 0.4) == (-0.4, -0.4)
 
 
 CLOSED_LOOP_YAWS = (0.0, math.pi / 2, math.pi, -math.pi / 2)

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .jit import kernel
+
 GRAVITY_MPS2 = 9.80665
 """Standard gravity g [m/s²]."""
 
@@ -97,28 +99,31 @@ class Allocation:
     saturated: np.ndarray
 
 
-def rotor_thrust_components(vehicle: VehicleParams, thrust_n, tau_x, tau_y, tau_z) -> list:
-    """Unclamped inverse of Eq. (5), component-wise: ``[F1, F2, F3, F4]`` [N] for floats or
-    arrays of the same shape.
+@kernel
+def rotor_thrust_components(arm_length_m: float, moment_ratio_m: float, thrust_n, tau_x, tau_y,
+                            tau_z) -> tuple:
+    """Unclamped inverse of Eq. (5), component-wise: ``(F1, F2, F3, F4)`` [N] for floats or
+    arrays of one broadcast shape (a compiled kernel; the vehicle's ``l`` and ``ρ`` first).
 
     Closed form of ``A⁻¹``: ``F1 = T/4 − τ_y/(2l) + τ_z/(4ρ)``, ``F2 = T/4 + τ_x/(2l) − τ_z/(4ρ)``,
     ``F3 = T/4 + τ_y/(2l) + τ_z/(4ρ)``, ``F4 = T/4 − τ_x/(2l) − τ_z/(4ρ)``.
     """
     quarter = 0.25 * thrust_n
-    roll = tau_x / (2.0 * vehicle.arm_length_m)
-    pitch = tau_y / (2.0 * vehicle.arm_length_m)
-    yaw = tau_z / (4.0 * vehicle.moment_ratio_m)
-    return [quarter - pitch + yaw, quarter + roll - yaw, quarter + pitch + yaw,
-            quarter - roll - yaw]
+    roll = tau_x / (2.0 * arm_length_m)
+    pitch = tau_y / (2.0 * arm_length_m)
+    yaw = tau_z / (4.0 * moment_ratio_m)
+    return (quarter - pitch + yaw, quarter + roll - yaw, quarter + pitch + yaw,
+            quarter - roll - yaw)
 
 
 def rotor_thrusts_from_wrench(vehicle: VehicleParams, thrust_n: np.ndarray,
                               torque_nm: np.ndarray) -> np.ndarray:
     """Unclamped inverse of Eq. (5): rotor thrusts ``(..., 4)`` for ``T`` (...,) and ``τ`` (..., 3)
     (:func:`rotor_thrust_components` on arrays)."""
-    torque_nm = np.asarray(torque_nm)
-    return np.stack(rotor_thrust_components(vehicle, np.asarray(thrust_n), torque_nm[..., 0],
-                                            torque_nm[..., 1], torque_nm[..., 2]), axis=-1)
+    torque_nm = np.asarray(torque_nm, dtype=float)
+    return np.stack(np.broadcast_arrays(*rotor_thrust_components(
+        vehicle.arm_length_m, vehicle.moment_ratio_m, np.asarray(thrust_n, dtype=float),
+        torque_nm[..., 0], torque_nm[..., 1], torque_nm[..., 2])), axis=-1)
 
 
 def wrench_from_rotor_thrusts(vehicle: VehicleParams, rotor_thrust_n: np.ndarray) -> np.ndarray:

@@ -20,9 +20,12 @@ cancels the cross term.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..jit import kernel
 
 
 @dataclass(frozen=True)
@@ -43,51 +46,42 @@ class AdaptationParams:
     dead_zone: bool = False
 
 
-def saturate(x: np.ndarray) -> np.ndarray:
+@kernel
+def saturate(x: float) -> float:
     """``sat(x)``: x clipped to [−1, 1] (the boundary-layer replacement of sign)."""
-    return np.clip(x, -1.0, 1.0)
+    return min(max(x, -1.0), 1.0)
 
 
-class RobustAdaptation:
-    """The update law for B vehicles, with the robust modifications of :class:`AdaptationParams`.
+@kernel
+def robust_update(weights: np.ndarray, features: np.ndarray, surface: np.ndarray,
+                  rate: np.ndarray, sigma: float, bound: np.ndarray, dead_zone: bool,
+                  boundary_layer: np.ndarray, dt_s: float) -> None:
+    """One explicit-Euler step of ``dt_s`` [s] of the robust Eq. (24) for one vehicle, in place.
+
+    ``λ̂ ← λ̂ + dt (γ_j s_j H − σ γ_j λ̂)``, then every column projected onto
+    ``‖λ̂_j‖ ≤ λ_max,j``; ``s = S``, or ``S_Δ = S − Φ sat(S/Φ)`` with the dead zone.
 
     Args:
-        params: one :class:`AdaptationParams` per vehicle.
-        adaptive: (B,) whether each vehicle adapts at all (γ := 0 where not).
-        boundary_layer: (B, 6) Φ of each vehicle (for the dead zone).
+        weights: λ̂ (N, 6), updated in place; features: H (N,); surface: S (6,).
+        rate: γ (6,) (0 where the vehicle does not adapt); sigma: σ [1/s]; bound: λ_max (6,);
+        dead_zone: adapt on S_Δ; boundary_layer: Φ (6,) (for the dead zone); dt_s: step [s].
     """
-
-    def __init__(self, params: list[AdaptationParams], adaptive: np.ndarray,
-                 boundary_layer: np.ndarray) -> None:
-        self.rate = np.where(np.asarray(adaptive)[:, None],
-                             np.array([p.rate for p in params], dtype=float), 0.0)
-        self.active = bool(np.any(self.rate > 0.0))
-        sigma = np.array([[p.sigma_modification] for p in params], dtype=float)
-        self._leak = (sigma * self.rate)[:, None, :] if np.any(sigma > 0.0) else None
-        self._bound = np.array([p.weight_bound for p in params], dtype=float)
-        self._bound2 = self._bound ** 2
-        dead = np.array([[p.dead_zone] for p in params])
-        self._dead_zone = dead if dead.any() else None
-        self._phi = np.asarray(boundary_layer, dtype=float)
-
-    def step(self, weights: np.ndarray, features: np.ndarray, surface: np.ndarray,
-             dt_s: float) -> np.ndarray:
-        """Weights after one explicit-Euler step of ``dt_s`` [s].
-
-        Args:
-            weights: λ̂ (B, N, 6); features: H (B, N); surface: S (B, 6); dt_s: step [s].
-        Returns:
-            λ̂ (B, N, 6), every column projected onto ``‖λ̂_j‖ ≤ λ_max,j``.
-        """
-        s = surface
-        if self._dead_zone is not None:
-            inside = self._phi * saturate(surface / self._phi)
-            s = np.where(self._dead_zone, surface - inside, surface)
-        new = weights + features[:, :, None] * (dt_s * self.rate * s)[:, None, :]
-        if self._leak is not None:
-            new -= (dt_s * self._leak) * weights
-        norm2 = np.einsum("bnj,bnj->bj", new, new)
-        over = norm2 > self._bound2
-        if over.any():
-            new *= np.where(over, self._bound / np.sqrt(np.maximum(norm2, 1e-300)), 1.0)[:, None]
-        return new
+    n_neurons = weights.shape[0]
+    for j in range(6):
+        s = surface[j]
+        if dead_zone:
+            s = s - boundary_layer[j] * saturate(s / boundary_layer[j])
+        step = dt_s * rate[j] * s
+        leak = dt_s * (sigma * rate[j])
+        norm2 = 0.0
+        for i in range(n_neurons):
+            old = weights[i, j]
+            new = old + features[i] * step
+            if sigma > 0.0:
+                new -= leak * old
+            weights[i, j] = new
+            norm2 += new * new
+        if norm2 > bound[j] * bound[j]:
+            shrink = bound[j] / math.sqrt(max(norm2, 1e-300))
+            for i in range(n_neurons):
+                weights[i, j] *= shrink

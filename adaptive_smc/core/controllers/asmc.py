@@ -51,18 +51,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..numeric import BATCH, SCALAR
+from ..jit import kernel
 from ..rotations import (
-    euler_from_quaternion_ops,
-    euler_rates_from_body_rates_ops,
-    quaternion_from_euler_ops,
+    euler_from_quaternion,
+    euler_rates_from_body_rates,
+    quaternion_from_euler,
     wrap_angle,
 )
 from ..vehicle import GRAVITY_MPS2, VehicleParams, rotor_thrust_components
-from .adaptation import AdaptationParams, RobustAdaptation
+from .adaptation import AdaptationParams, robust_update, saturate
 from .interface import ControlOutput, ReferenceSample, VehicleState
-from .rbf import RBFNetwork
-from .thrust_vector import attitude_and_thrust, limit_tilt
+from .rbf import RBFNetwork, rbf_features
+from .thrust_vector import specific_thrust, thrust_and_attitude
 
 FORMULATIONS = ("paper", "cascaded")
 NN_INPUTS = ("velocity", "velocity_position")
@@ -136,30 +136,39 @@ class ControllerParams:
     max_dt_s: float = 0.05
 
 
-_TRUE, _FALSE = np.array([True]), np.array([False])  # read-only masks of the float path
-_TRUE.flags.writeable = _FALSE.flags.writeable = False
-
 INPUT_BOUND = 1e6
 """Largest magnitude accepted in any state or reference component (m, m/s, rad/s, m/s²)."""
 
-_IDENTITY_STATE = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-"""Substitute state (13,) for a non-finite input: at rest, level (position: the reference)."""
+# Per-vehicle parameter table (B, 7, 6) read by the kernels: rows of six (x, y, z, φ, θ, ψ) …
+_K, _C1, _C2, _PHI, _RATE, _BOUND, _MISC = range(7)
+# … and the columns of row _MISC.
+_TILT_KP, _TILT_KD, _MAX_TILT, _MIN_COS, _SIGMA, _DEAD_ZONE = range(6)
+# The controller's vehicle model (9,), shared by the batch.
+_MASS, _J, _U1_MAX, _ARM, _RHO, _F_MIN, _F_MAX = 0, 1, 4, 5, 6, 7, 8
+# Columns of the packed output (B, 29) (ControlOutput's float fields are views into it) and of
+# the flags (B, 2).
+_THRUST, _TORQUE, _ROTORS, _QUAT, _EULER_REF, _SLACK, _ESTIMATE, _SURFACE, _N_OUT = (
+    0, 1, 4, 8, 12, 15, 17, 23, 29)
+_SATURATED, _GUARDED = 0, 1
+# Columns of the inputs (B, 24): state (13) then reference (11).
+_N_STATE, _N_INPUT = 13, 24
+
+_wrap_angle = kernel(wrap_angle)
 
 
 class AdaptiveSlidingModeController:
     """The ASMC for B vehicles (one parameter set each; formulation, network and model shared).
 
-    Implements :class:`~.interface.Controller`. The law is written once, component-wise, over
-    a numeric namespace (:mod:`adaptive_smc.core.numeric`): Python floats for one vehicle
-    (fast enough for a 500 Hz loop), NumPy (B,) arrays for a batch of simulated flights.
+    Implements :class:`~.interface.Controller`. The law is compiled (:func:`asmc_law`, one
+    vehicle in scalar form, looped over the batch by :func:`asmc_step`), so one vehicle and a
+    batch of simulated flights run the same code and a flight gives identical results alone or
+    in a batch. Per-vehicle gains may differ across the batch.
     """
 
     def __init__(self, params: list[ControllerParams], scalar: bool | None = None) -> None:
-        """Args: params, one per vehicle; scalar: use the float path (default: when B = 1).
-
-        The simulator passes ``scalar=False`` so that a flight gives bit-identical results
-        alone or in a batch (``math`` and NumPy trigonometry may differ in the last ulp).
-        """
+        """Args: params, one per vehicle; scalar: accepted for compatibility, without effect
+        (there is one compiled path for any B)."""
+        del scalar
         if not params:
             raise ValueError("AdaptiveSlidingModeController: need at least one parameter set")
         first = params[0]
@@ -174,87 +183,33 @@ class AdaptiveSlidingModeController:
         self.params = params
         self.formulation = first.formulation
         self.network = first.rbf.network()
-        self._use_position = first.rbf.input == "velocity_position"
-        self._scalar = len(params) == 1 if scalar is None else scalar
-        if self._scalar and len(params) != 1:
-            raise ValueError("AdaptiveSlidingModeController: the float path needs B = 1")
-        self._ops = SCALAR if self._scalar else BATCH
-        vehicle = first.vehicle
-        self._vehicle = vehicle
-        self._mass = vehicle.mass_kg
-        self._inertia = tuple(float(j) for j in vehicle.inertia_kgm2)
-        self._u1_max = 4.0 * vehicle.rotor_thrust_max_n / vehicle.mass_kg
-        self._k = self._gains([p.surface_slope for p in params])
-        self._c1 = self._gains([p.reaching_gain for p in params])
-        self._c2 = self._gains([p.switching_gain for p in params])
-        self._phi = self._gains([p.boundary_layer for p in params])
-        self._kp, self._kd, self._max_tilt, self._min_cos = self._gains(
-            [(p.tilt_kp, p.tilt_kd, p.max_tilt_rad, p.min_tilt_cos) for p in params])
-        self._adaptation = RobustAdaptation(
-            [p.adaptation for p in params], np.array([p.adaptive for p in params]),
-            np.array([p.boundary_layer for p in params], dtype=float))
+        self._cascaded = first.formulation == "cascaded"
+        self._centres = np.ascontiguousarray(self.network.centres, dtype=float)
+        self._scale, self._offset = self.network.scale, self.network.offset
+        self._exponent_gain = self.network.exponent_gain
+        v = first.vehicle
+        self._model = np.array([v.mass_kg, *v.inertia_kgm2, 4.0 * v.rotor_thrust_max_n / v.mass_kg,
+                                v.arm_length_m, v.moment_ratio_m, v.rotor_thrust_min_n,
+                                v.rotor_thrust_max_n], dtype=float)
+        self._table = _parameter_table(params)
+        self._active = bool(np.any(self._table[:, _RATE] > 0.0))
         self._max_dt = min(p.max_dt_s for p in params)
-        self.weights = np.zeros((len(params), self.network.n_neurons, 6))
+        self._weights = np.zeros((len(params), self.network.n_neurons, 6))
         self.adapting = True
         """False holds λ̂ (the estimate is still applied): frozen adaptation."""
         self._last_t: float | None = None
 
-    def _gains(self, rows: list[tuple]) -> tuple:
-        """Per-component gains: floats when equal across the batch, else (B,) arrays."""
-        arr = np.asarray(rows, dtype=float)
-        if self._scalar or np.all(arr == arr[0]):
-            return tuple(float(v) for v in arr[0])
-        return tuple(np.ascontiguousarray(arr[:, j]) for j in range(arr.shape[1]))
+    @property
+    def weights(self) -> np.ndarray:
+        """λ̂ (B, N, 6), updated in place by :meth:`update` (assigning stores a copy)."""
+        return self._weights
 
-    def _unpack(self, arr: np.ndarray) -> list:
-        """(B, k) array → k components (floats for one vehicle, (B,) arrays for a batch)."""
-        return arr[0].tolist() if self._scalar else list(np.ascontiguousarray(arr.T))
-
-    def _pack(self, components: list) -> np.ndarray:
-        """k components → (B, k) array."""
-        if self._scalar:
-            return np.array([components], dtype=float)
-        out = np.empty((len(self.params), len(components)))
-        for j, c in enumerate(components):
-            out[:, j] = c
-        return out
-
-    def _inputs(self, state: VehicleState, reference: ReferenceSample) -> tuple:
-        """State (13) and reference (11) components, and the (B,) mask of valid vehicles.
-
-        A value is valid when finite and within ±:data:`INPUT_BOUND` (beyond that squares
-        overflow and no vehicle is there). A vehicle with an invalid state is controlled as if
-        at rest, level, at its reference position; an invalid reference is replaced by "hold
-        the current position, heading 0". Such vehicles do not adapt and are flagged
-        ``guarded``.
-        """
-        arrays = (state.position_m, state.velocity_mps, state.orientation_wxyz,
-                  state.angular_velocity_radps)
-        refs = (reference.position_m, reference.velocity_mps, reference.acceleration_mps2,
-                reference.yaw_rad[:, None], reference.yaw_rate_radps[:, None])
-        if self._scalar:
-            x = [v for a in arrays for v in a[0].tolist()]
-            r = [v for a in refs for v in a[0].tolist()]
-            x_ok = all(math.isfinite(v) and abs(v) <= INPUT_BOUND for v in x)
-            r_ok = all(math.isfinite(v) and abs(v) <= INPUT_BOUND for v in r)
-            if not r_ok:
-                r = (x[0:3] if x_ok else [0.0, 0.0, 0.0]) + [0.0] * 8
-            if not x_ok:
-                x = r[0:3] + _IDENTITY_STATE[3:].tolist()
-            return x, r, _TRUE if x_ok and r_ok else _FALSE
-        z = np.concatenate(arrays, axis=1)
-        ref = np.concatenate(refs, axis=1)
-        z_ok = (np.abs(z) <= INPUT_BOUND).all(axis=1)  # False for NaN too
-        r_ok = (np.abs(ref) <= INPUT_BOUND).all(axis=1)
-        if not r_ok.all():
-            hold = np.zeros_like(ref)
-            hold[:, :3] = np.where(z_ok[:, None], z[:, :3], 0.0)
-            ref = np.where(r_ok[:, None], ref, hold)
-        if not z_ok.all():
-            safe = np.tile(_IDENTITY_STATE, (self.size, 1))
-            safe[:, :3] = ref[:, :3]
-            z = np.where(z_ok[:, None], z, safe)
-        return self._unpack(z), self._unpack(ref), z_ok & r_ok
+    @weights.setter
+    def weights(self, value: np.ndarray) -> None:
+        value = np.array(value, dtype=float)
+        if value.shape != self._weights.shape:
+            raise ValueError(f"weights shape {value.shape} != {self._weights.shape}")
+        self._weights = value
 
     @property
     def size(self) -> int:
@@ -263,108 +218,236 @@ class AdaptiveSlidingModeController:
 
     def reset(self) -> None:
         """Zero the weights λ̂ and forget the time base."""
-        self.weights[:] = 0.0
+        self._weights[:] = 0.0
         self._last_t = None
 
     def take_adaptation_from(self, other: AdaptiveSlidingModeController) -> None:
         """Continue from ``other``'s weights and time base (a live retune keeps what was
         learned). Raises ValueError when the networks differ in shape."""
-        if other.weights.shape != self.weights.shape:
-            raise ValueError(f"weights shape {other.weights.shape} != {self.weights.shape}")
-        self.weights = other.weights.copy()
+        self.weights = other.weights
         self.adapting = other.adapting
         self._last_t = other._last_t
 
     def update(self, t_s: float, state: VehicleState, reference: ReferenceSample) -> ControlOutput:
-        """One ASMC step (see the module docstring for the law)."""
-        x, r, finite = self._inputs(state, reference)
-        ops = self._ops
-
-        roll, pitch, yaw = euler_from_quaternion_ops(ops, *x[6:10])
-        rates = euler_rates_from_body_rates_ops(ops, roll, pitch, *x[10:13])
-        xi = x[3:6] + rates + (x[0:3] if self._use_position else [])
-        features = self.network.features(self._pack(xi))
-        estimate = (features[:, None, :] @ self.weights)[:, 0, :]
-        d = self._unpack(estimate)
-
-        e_p = [x[i] - r[i] for i in range(3)]
-        de_p = [x[3 + i] - r[3 + i] for i in range(3)]
-        s_p = [de_p[i] + self._k[i] * e_p[i] for i in range(3)]
-        if self.formulation == "paper":
-            u1, euler_ref, slack, guard = self._paper_translation(
-                ops, r, e_p, de_p, s_p, (roll, pitch, yaw), d)
-        else:
-            u1, euler_ref, guard = self._cascaded_translation(ops, r, de_p, s_p, x[6:10], d)
-            slack = [0.0, 0.0]
-
-        euler = (roll, pitch, yaw)
-        e_att = [euler[i] - euler_ref[i] for i in range(3)]
-        e_att[2] = wrap_angle(e_att[2])
-        de_att = [rates[0], rates[1], rates[2] - r[10]]
-        s_att = [de_att[i] + self._k[3 + i] * e_att[i] for i in range(3)]
-        torque = [self._inertia[i] * (
-            -d[3 + i] - self._k[3 + i] * de_att[i] - self._c1[3 + i] * s_att[i]
-            - self._c2[3 + i] * ops.clip(s_att[i] / self._phi[3 + i], -1.0, 1.0))
-            for i in range(3)]
-        thrust = self._mass * u1
-        rotors, saturated = _allocate(ops, self._vehicle, thrust, torque)
-        surface = self._pack(s_p + s_att)
-
+        """One ASMC step (see the module docstring for the law and :func:`guard_inputs` for
+        invalid inputs). The adaptation integrates the time since the previous call (none on
+        the first call, at most ``max_dt_s``), unless frozen (:attr:`adapting`)."""
+        inputs = np.concatenate(
+            (state.position_m, state.velocity_mps, state.orientation_wxyz,
+             state.angular_velocity_radps, reference.position_m, reference.velocity_mps,
+             reference.acceleration_mps2, reference.yaw_rad[:, None],
+             reference.yaw_rate_radps[:, None]), axis=1, dtype=float)
         dt = 0.0 if self._last_t is None else t_s - self._last_t
         self._last_t = t_s
-        if dt > 0.0 and self.adapting and self._adaptation.active:
-            new_w = self._adaptation.step(self.weights, features, surface, min(dt, self._max_dt))
-            self.weights = new_w if finite is _TRUE or finite.all() else np.where(
-                finite[:, None, None], new_w, self.weights)
-
-        quat = quaternion_from_euler_ops(ops, *euler_ref)
-        # One array for every per-vehicle output; the fields are views into it.
-        packed = self._pack([thrust, *torque, *rotors, *quat, *euler_ref, *slack,
-                             ops.where(saturated, 1.0, 0.0), ops.where(guard, 1.0, 0.0)])
+        dt_adapt = min(dt, self._max_dt) if dt > 0.0 and self.adapting and self._active else 0.0
+        b = len(self.params)
+        out = np.empty((b, _N_OUT))
+        flags = np.empty((b, 2), dtype=np.bool_)
+        asmc_step(self._cascaded, inputs, self._table, self._model, self._centres, self._scale,
+                  self._offset, self._exponent_gain, self._weights, dt_adapt, out, flags)
         return ControlOutput(
-            thrust_n=packed[:, 0],
-            torque_nm=packed[:, 1:4],
-            rotor_thrust_n=packed[:, 4:8],
-            attitude_reference_wxyz=packed[:, 8:12],
-            euler_reference_rad=packed[:, 12:15],
-            disturbance_estimate=estimate,
-            sliding_surface=surface,
-            slack=packed[:, 15:17],
-            saturated=packed[:, 17] > 0.5,
-            guarded=(packed[:, 18] > 0.5) | ~finite,
+            thrust_n=out[:, _THRUST],
+            torque_nm=out[:, _TORQUE:_ROTORS],
+            rotor_thrust_n=out[:, _ROTORS:_QUAT],
+            attitude_reference_wxyz=out[:, _QUAT:_EULER_REF],
+            euler_reference_rad=out[:, _EULER_REF:_SLACK],
+            disturbance_estimate=out[:, _ESTIMATE:_SURFACE],
+            sliding_surface=out[:, _SURFACE:_N_OUT],
+            slack=out[:, _SLACK:_ESTIMATE],
+            saturated=flags[:, _SATURATED],
+            guarded=flags[:, _GUARDED],
         )
 
-    def _paper_translation(self, ops, r: list, e_p: list, de_p: list, s_p: list,
-                           euler: tuple, d: list):
-        """Fix 2 (tilt references) and the z/x/y rows of G⁻¹ (fix 3) for ``paper``."""
-        roll, pitch, yaw = euler
-        a_x = r[6] - self._kd * de_p[0] - self._kp * e_p[0]
-        a_y = r[7] - self._kd * de_p[1] - self._kp * e_p[1]
-        phi_r, theta_r = tilt_reference(ops, a_x, a_y, yaw, self._max_tilt)
-        cy, sy = ops.cos(yaw), ops.sin(yaw)
-        # w = −f − Δ̂ + ẍ_r − K ė − C1 S − C2 sat(S/Φ), translational rows; −f = +g e_z.
-        w = [r[6 + i] - d[i] - self._k[i] * de_p[i] - self._c1[i] * s_p[i]
-             - self._c2[i] * ops.clip(s_p[i] / self._phi[i], -1.0, 1.0) for i in range(3)]
-        w[2] = w[2] + GRAVITY_MPS2
-        cr, sr, cp, sp = ops.cos(roll), ops.sin(roll), ops.cos(pitch), ops.sin(pitch)
-        g_x = cr * sp * cy + sr * sy
-        g_y = cr * sp * sy - sr * cy
-        g_z = cr * cp
-        guard = g_z < self._min_cos
-        u1 = ops.clip(w[2] / ops.maximum(g_z, self._min_cos), 0.0, self._u1_max)
-        slack = [w[0] - g_x * u1, w[1] - g_y * u1]
-        return u1, (phi_r, theta_r, r[9]), slack, guard
 
-    def _cascaded_translation(self, ops, r: list, de_p: list, s_p: list, quat: list, d: list):
-        """Thrust vector → collective thrust and attitude reference for ``cascaded``."""
-        a = [r[6 + i] - self._k[i] * de_p[i] - self._c1[i] * s_p[i]
-             - self._c2[i] * ops.clip(s_p[i] / self._phi[i], -1.0, 1.0) - d[i] for i in range(3)]
-        f_x, f_y, f_z, guard = limit_tilt(ops, a[0], a[1], a[2], self._max_tilt)
-        u1, euler_ref = attitude_and_thrust(ops, f_x, f_y, f_z, r[9], quat, self._u1_max)
-        return u1, euler_ref, guard
+def _parameter_table(params: list[ControllerParams]) -> np.ndarray:
+    """The per-vehicle parameter table (B, 7, 6) of the kernels (rows ``_K`` … ``_MISC``)."""
+    table = np.empty((len(params), 7, 6))
+    for row, p in zip(table, params):
+        a = p.adaptation
+        row[_K], row[_C1], row[_C2] = p.surface_slope, p.reaching_gain, p.switching_gain
+        row[_PHI], row[_BOUND] = p.boundary_layer, a.weight_bound
+        row[_RATE] = a.rate if p.adaptive else 0.0
+        row[_MISC] = (p.tilt_kp, p.tilt_kd, p.max_tilt_rad, p.min_tilt_cos,
+                      a.sigma_modification, float(a.dead_zone))
+    return table
 
 
-def tilt_reference(ops, a_x, a_y, yaw, max_tilt) -> tuple:
+@kernel
+def asmc_step(cascaded: bool, inputs: np.ndarray, table: np.ndarray, model: np.ndarray,
+              centres: np.ndarray, scale: np.ndarray, offset: np.ndarray, exponent_gain: float,
+              weights: np.ndarray, dt_adapt_s: float, out: np.ndarray, flags: np.ndarray) -> None:
+    """One ASMC step of B vehicles: :func:`guard_inputs`, :func:`asmc_law`, then (where
+    ``dt_adapt_s`` > 0 and the inputs were valid) :func:`~.adaptation.robust_update`.
+
+    Args:
+        cascaded: formulation ``cascaded`` (else ``paper``).
+        inputs: (B, 24) state [p, v, q_wxyz, ω] and reference [p_r, v_r, a_r, ψ_r, ψ̇_r] rows;
+            invalid rows are replaced in place.
+        table: (B, 7, 6) per-vehicle parameters; model: (9,) the vehicle model.
+        centres, scale, offset, exponent_gain: the RBF network (:func:`~.rbf.rbf_features`).
+        weights: λ̂ (B, N, 6), updated in place; dt_adapt_s: adaptation step [s] (0: none).
+        out: (B, 29) written with the outputs; flags: (B, 2) with saturated, guarded.
+    """
+    features = np.empty(centres.shape[0])
+    xi = np.empty(centres.shape[1])
+    for b in range(inputs.shape[0]):
+        x, r, g = inputs[b, :_N_STATE], inputs[b, _N_STATE:], table[b]
+        valid = guard_inputs(x, r)
+        saturated, guarded = asmc_law(cascaded, x, r, g, model, centres, scale, offset,
+                                      exponent_gain, weights[b], xi, features, out[b])
+        flags[b, _SATURATED] = saturated
+        flags[b, _GUARDED] = guarded or not valid
+        if dt_adapt_s > 0.0 and valid:
+            robust_update(weights[b], features, out[b, _SURFACE:], g[_RATE], g[_MISC, _SIGMA],
+                          g[_BOUND], g[_MISC, _DEAD_ZONE] > 0.5, g[_PHI], dt_adapt_s)
+
+
+@kernel
+def guard_inputs(x: np.ndarray, r: np.ndarray) -> bool:
+    """Replace an invalid state (13,) or reference (11,) in place; True when both were valid.
+
+    A value is valid when finite and within ±:data:`INPUT_BOUND` (beyond that squares overflow
+    and no vehicle is there). A vehicle with an invalid state is controlled as if at rest,
+    level, at its reference position; an invalid reference is replaced by "hold the current
+    position, heading 0". Such vehicles do not adapt and are flagged ``guarded``.
+    """
+    x_ok, r_ok = _within_bound(x), _within_bound(r)
+    if not r_ok:
+        for i in range(r.shape[0]):
+            r[i] = x[i] if x_ok and i < 3 else 0.0
+    if not x_ok:
+        for i in range(x.shape[0]):
+            x[i] = r[i] if i < 3 else 0.0
+        x[6] = 1.0  # identity attitude
+    return x_ok and r_ok
+
+
+@kernel
+def _within_bound(values: np.ndarray) -> bool:
+    """Every value finite and within ±INPUT_BOUND (``abs(v) <= bound`` is False for NaN)."""
+    ok = True
+    for v in values:
+        ok = ok and abs(v) <= INPUT_BOUND
+    return ok
+
+
+@kernel
+def asmc_law(cascaded: bool, x: np.ndarray, r: np.ndarray, g: np.ndarray, model: np.ndarray,
+             centres: np.ndarray, scale: np.ndarray, offset: np.ndarray, exponent_gain: float,
+             weights: np.ndarray, xi: np.ndarray, features: np.ndarray,
+             out: np.ndarray) -> tuple[bool, bool]:
+    """The law of the module docstring for one vehicle (valid inputs).
+
+    Args:
+        cascaded: formulation; x: state (13,); r: reference (11,); g: parameters (7, 6);
+        model: vehicle model (9,); centres … exponent_gain: the network; weights: λ̂ (N, 6);
+        xi: (d,) and features: (N,) scratch, ``features`` left holding H(ξ);
+        out: (29,) written with the outputs.
+
+    Returns:
+        ``(saturated, guarded)``: a rotor limit clipped; a singularity guard (cos φ cos θ,
+        tilt limit) acted.
+    """
+    roll, pitch, yaw = euler_from_quaternion(x[6], x[7], x[8], x[9])
+    rates = euler_rates_from_body_rates(roll, pitch, x[10], x[11], x[12])
+    # Network input ξ = [ẋ, ẏ, ż, φ̇, θ̇, ψ̇] (, x, y, z): Eq. (20)–(22).
+    for i in range(3):
+        xi[i], xi[3 + i] = x[3 + i], rates[i]
+    for i in range(xi.shape[0] - 6):
+        xi[6 + i] = x[i]
+    rbf_features(xi, centres, scale, offset, exponent_gain, features)
+    d = out[_ESTIMATE:_SURFACE]  # Δ̂ = λ̂ᵀH
+    for j in range(6):
+        acc = 0.0
+        for n in range(features.shape[0]):
+            acc += features[n] * weights[n, j]
+        d[j] = acc
+
+    s = out[_SURFACE:]  # S = ė + K e, Eq. (15)
+    e_p = (x[0] - r[0], x[1] - r[1], x[2] - r[2])
+    de_p = (x[3] - r[3], x[4] - r[4], x[5] - r[5])
+    for i in range(3):
+        s[i] = de_p[i] + g[_K, i] * e_p[i]
+    if cascaded:
+        u1, phi_r, theta_r, yaw_r, guarded = _cascaded_translation(r, de_p, s, g, x, d,
+                                                                   model[_U1_MAX])
+        slack = (0.0, 0.0)
+    else:
+        u1, phi_r, theta_r, yaw_r, guarded, slack_x, slack_y = _paper_translation(
+            r, e_p, de_p, s, g, roll, pitch, yaw, d, model[_U1_MAX])
+        slack = (slack_x, slack_y)
+    out[_SLACK], out[_SLACK + 1] = slack
+
+    # Attitude rows: τ = J w_att, w_att = −Δ̂ − K ė − C1 S − C2 sat(S/Φ) (φ̈_r = θ̈_r = ψ̈_r = 0).
+    euler_ref = (phi_r, theta_r, yaw_r)
+    e_att = (roll - phi_r, pitch - theta_r, _wrap_angle(yaw - yaw_r))
+    de_att = (rates[0], rates[1], rates[2] - r[10])
+    thrust = model[_MASS] * u1
+    out[_THRUST] = thrust
+    for i in range(3):
+        s[3 + i] = de_att[i] + g[_K, 3 + i] * e_att[i]
+        out[_TORQUE + i] = model[_J + i] * _reaching_law(g, 3 + i, 0.0, de_att[i], s[3 + i],
+                                                         d[3 + i])
+        out[_EULER_REF + i] = euler_ref[i]
+    saturated = _allocate(model, thrust, out[_TORQUE:_ROTORS], out[_ROTORS:_QUAT])
+    quat = quaternion_from_euler(phi_r, theta_r, yaw_r)
+    for i in range(4):
+        out[_QUAT + i] = quat[i]
+    return saturated, guarded
+
+
+@kernel
+def _reaching_law(g: np.ndarray, i: int, accel_ref: float, de: float, s: float,
+                  estimate: float) -> float:
+    """Row ``i`` of ``ẍ_r − K ė − C1 S − C2 sat(S/Φ) − Δ̂`` (corrected Eq. (23), fixes 1 and 4)."""
+    return (accel_ref - g[_K, i] * de - g[_C1, i] * s - g[_C2, i] * saturate(s / g[_PHI, i])
+            - estimate)
+
+
+@kernel
+def _paper_translation(r: np.ndarray, e_p: tuple, de_p: tuple, s: np.ndarray, g: np.ndarray,
+                       roll: float, pitch: float, yaw: float, d: np.ndarray,
+                       u1_max: float) -> tuple:
+    """Fix 2 (tilt references) and the z/x/y rows of G⁻¹ (fix 3) for ``paper``.
+
+    Returns ``(u1, φ_r, θ_r, ψ_r, guarded, u5, u6)``; guarded: cos φ cos θ < min_tilt_cos.
+    """
+    misc = g[_MISC]
+    a_x = r[6] - misc[_TILT_KD] * de_p[0] - misc[_TILT_KP] * e_p[0]
+    a_y = r[7] - misc[_TILT_KD] * de_p[1] - misc[_TILT_KP] * e_p[1]
+    phi_r, theta_r = tilt_reference(a_x, a_y, yaw, misc[_MAX_TILT])
+    # w = −f − Δ̂ + ẍ_r − K ė − C1 S − C2 sat(S/Φ), translational rows; −f = +g e_z.
+    w_x = _reaching_law(g, 0, r[6], de_p[0], s[0], d[0])
+    w_y = _reaching_law(g, 1, r[7], de_p[1], s[1], d[1])
+    w_z = _reaching_law(g, 2, r[8], de_p[2], s[2], d[2]) + GRAVITY_MPS2
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    g_x = cr * sp * cy + sr * sy
+    g_y = cr * sp * sy - sr * cy
+    g_z = cr * cp
+    min_cos = misc[_MIN_COS]
+    u1 = min(max(w_z / max(g_z, min_cos), 0.0), u1_max)
+    return u1, phi_r, theta_r, r[9], g_z < min_cos, w_x - g_x * u1, w_y - g_y * u1
+
+
+@kernel
+def _cascaded_translation(r: np.ndarray, de_p: tuple, s: np.ndarray, g: np.ndarray,
+                          x: np.ndarray, d: np.ndarray, u1_max: float) -> tuple:
+    """Thrust vector → collective thrust and attitude reference for ``cascaded``.
+
+    Returns ``(u1, φ_r, θ_r, ψ_r, guarded)``; guarded: the tilt limit acted.
+    """
+    f_x, f_y, f_z, limited = specific_thrust(
+        _reaching_law(g, 0, r[6], de_p[0], s[0], d[0]),
+        _reaching_law(g, 1, r[7], de_p[1], s[1], d[1]),
+        _reaching_law(g, 2, r[8], de_p[2], s[2], d[2]), g[_MISC, _MAX_TILT])
+    u1, phi_r, theta_r, yaw_r = thrust_and_attitude(f_x, f_y, f_z, r[9], x[6], x[7], x[8], x[9],
+                                                    u1_max)
+    return u1, phi_r, theta_r, yaw_r, limited
+
+
+@kernel
+def tilt_reference(a_x: float, a_y: float, yaw: float, max_tilt: float) -> tuple[float, float]:
     """Fix 2: roll/pitch references (φ_r, θ_r) [rad] for desired accelerations a_x, a_y [m/s²].
 
     Small-angle Eq. (6)–(7): ``[ẍ, ÿ] = g M(ψ) [θ, φ]`` with ``M = [[cψ, sψ], [sψ, −cψ]]``
@@ -372,19 +455,19 @@ def tilt_reference(ops, a_x, a_y, yaw, max_tilt) -> tuple:
     clipped to ±``max_tilt``. (The printed Eq. (16)–(17), ``θ_r = ė_x + k e_x``, has the
     opposite sign — positive feedback — and no ψ.)
     """
-    cy, sy = ops.cos(yaw), ops.sin(yaw)
-    theta_r = ops.clip((cy * a_x + sy * a_y) / GRAVITY_MPS2, -max_tilt, max_tilt)
-    phi_r = ops.clip((sy * a_x - cy * a_y) / GRAVITY_MPS2, -max_tilt, max_tilt)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    theta_r = min(max((cy * a_x + sy * a_y) / GRAVITY_MPS2, -max_tilt), max_tilt)
+    phi_r = min(max((sy * a_x - cy * a_y) / GRAVITY_MPS2, -max_tilt), max_tilt)
     return phi_r, theta_r
 
 
-def _allocate(ops, vehicle: VehicleParams, thrust, torque: list) -> tuple[list, object]:
-    """Inverse of Eq. (5) with per-rotor clamping, component-wise; returns (F_1..F_4, saturated).
-    """
-    raw = rotor_thrust_components(vehicle, thrust, *torque)
-    lo, hi = vehicle.rotor_thrust_min_n, vehicle.rotor_thrust_max_n
-    clamped = [ops.clip(f, lo, hi) for f in raw]
+@kernel
+def _allocate(model: np.ndarray, thrust: float, torque: np.ndarray, rotors: np.ndarray) -> bool:
+    """Inverse of Eq. (5) with per-rotor clamping into ``rotors`` (4,); True if any clamped."""
+    raw = rotor_thrust_components(model[_ARM], model[_RHO], thrust, torque[0], torque[1],
+                                  torque[2])
     saturated = False
-    for f, c in zip(raw, clamped):
-        saturated = ops.logical_or(saturated, ops.abs(f - c) > 1e-9)
-    return clamped, saturated
+    for i in range(4):
+        rotors[i] = min(max(raw[i], model[_F_MIN]), model[_F_MAX])
+        saturated = saturated or abs(raw[i] - rotors[i]) > 1e-9
+    return saturated

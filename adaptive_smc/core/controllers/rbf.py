@@ -12,9 +12,12 @@ dimension, and independent of any random seed (J. H. Halton, Numer. Math. 2, 196
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..jit import kernel
 
 _PRIMES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37)
 
@@ -65,13 +68,45 @@ class RBFNetwork:
         """N, the number of neurons."""
         return self.centres.shape[0]
 
-    def __post_init__(self) -> None:
-        # ξ̄ = ξ·scale − offset maps [low, high] to [−1, 1]; exponent factor −1/σ².
-        object.__setattr__(self, "_scale", 2.0 / (self.high - self.low))
-        object.__setattr__(self, "_offset", (self.high + self.low) / (self.high - self.low))
-        object.__setattr__(self, "_gain", -1.0 / (self.width * self.width))
+    @property
+    def scale(self) -> np.ndarray:
+        """(d,) factor of the normalisation ``ξ̄ = ξ·scale − offset`` ([low, high] → [−1, 1])."""
+        return 2.0 / (self.high - self.low)
+
+    @property
+    def offset(self) -> np.ndarray:
+        """(d,) offset of the normalisation (see :attr:`scale`)."""
+        return (self.high + self.low) / (self.high - self.low)
+
+    @property
+    def exponent_gain(self) -> float:
+        """``−1/σ²``, the factor of ``‖ξ̄ − μ_i‖²`` in Eq. (22)."""
+        return -1.0 / (self.width * self.width)
 
     def features(self, xi: np.ndarray) -> np.ndarray:
-        """``H(ξ)`` (B, N) for inputs ``ξ`` (B, d)."""
-        diff = (xi * self._scale - self._offset)[:, None, :] - self.centres
-        return np.exp(self._gain * np.einsum("bnd,bnd->bn", diff, diff))
+        """``H(ξ)`` (B, N) for inputs ``ξ`` (B, d) (:func:`rbf_features` row by row)."""
+        xi = np.asarray(xi, dtype=float)
+        out = np.empty((xi.shape[0], self.n_neurons))
+        scale, offset, gain = self.scale, self.offset, self.exponent_gain
+        for b in range(xi.shape[0]):
+            rbf_features(xi[b], self.centres, scale, offset, gain, out[b])
+        return out
+
+
+@kernel
+def rbf_features(xi: np.ndarray, centres: np.ndarray, scale: np.ndarray, offset: np.ndarray,
+                 exponent_gain: float, out: np.ndarray) -> None:
+    """Eq. (22) for one input: ``out[i] = exp(−‖ξ̄ − μ_i‖²/σ²)``, ``ξ̄ = ξ·scale − offset``.
+
+    Args:
+        xi: (d,) network input ξ; centres: (N, d) μ_i (normalised units); scale, offset: (d,)
+            the normalisation (:attr:`RBFNetwork.scale`, :attr:`RBFNetwork.offset`);
+        exponent_gain: ``−1/σ²``; out: (N,) written with H(ξ).
+    """
+    n_neurons, dim = centres.shape
+    for i in range(n_neurons):
+        distance2 = 0.0
+        for k in range(dim):
+            diff = (xi[k] * scale[k] - offset[k]) - centres[i, k]
+            distance2 += diff * diff
+        out[i] = math.exp(exponent_gain * distance2)
