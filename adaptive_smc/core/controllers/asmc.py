@@ -150,8 +150,13 @@ _MASS, _J, _U1_MAX, _ARM, _RHO, _F_MIN, _F_MAX = 0, 1, 4, 5, 6, 7, 8
 _THRUST, _TORQUE, _ROTORS, _QUAT, _EULER_REF, _SLACK, _ESTIMATE, _SURFACE, _N_OUT = (
     0, 1, 4, 8, 12, 15, 17, 23, 29)
 _SATURATED, _GUARDED = 0, 1
-# Columns of the inputs (B, 24): state (13) then reference (11).
-_N_STATE, _N_INPUT = 13, 24
+# The index of each ControlOutput field's view, built once (a step builds no slice objects).
+_THRUST_VIEW, _TORQUE_VIEW, _ROTORS_VIEW, _QUAT_VIEW, _EULER_REF_VIEW, _SLACK_VIEW, \
+    _ESTIMATE_VIEW, _SURFACE_VIEW = ((slice(None), columns) for columns in (
+        _THRUST, slice(_TORQUE, _ROTORS), slice(_ROTORS, _QUAT), slice(_QUAT, _EULER_REF),
+        slice(_EULER_REF, _SLACK), slice(_SLACK, _ESTIMATE), slice(_ESTIMATE, _SURFACE),
+        slice(_SURFACE, _N_OUT)))
+_SATURATED_VIEW, _GUARDED_VIEW = (slice(None), _SATURATED), (slice(None), _GUARDED)
 
 _wrap_angle = kernel(wrap_angle)
 
@@ -232,30 +237,28 @@ class AdaptiveSlidingModeController:
         """One ASMC step (see the module docstring for the law and :func:`guard_inputs` for
         invalid inputs). The adaptation integrates the time since the previous call (none on
         the first call, at most ``max_dt_s``), unless frozen (:attr:`adapting`)."""
-        inputs = np.concatenate(
-            (state.position_m, state.velocity_mps, state.orientation_wxyz,
-             state.angular_velocity_radps, reference.position_m, reference.velocity_mps,
-             reference.acceleration_mps2, reference.yaw_rad[:, None],
-             reference.yaw_rate_radps[:, None]), axis=1, dtype=float)
         dt = 0.0 if self._last_t is None else t_s - self._last_t
         self._last_t = t_s
         dt_adapt = min(dt, self._max_dt) if dt > 0.0 and self.adapting and self._active else 0.0
         b = len(self.params)
         out = np.empty((b, _N_OUT))
         flags = np.empty((b, 2), dtype=np.bool_)
-        asmc_step(self._cascaded, inputs, self._table, self._model, self._centres, self._scale,
-                  self._offset, self._exponent_gain, self._weights, dt_adapt, out, flags)
+        asmc_step(self._cascaded, state.position_m, state.velocity_mps, state.orientation_wxyz,
+                  state.angular_velocity_radps, reference.position_m, reference.velocity_mps,
+                  reference.acceleration_mps2, reference.yaw_rad, reference.yaw_rate_radps,
+                  self._table, self._model, self._centres, self._scale, self._offset,
+                  self._exponent_gain, self._weights, dt_adapt, out, flags)
         return ControlOutput(
-            thrust_n=out[:, _THRUST],
-            torque_nm=out[:, _TORQUE:_ROTORS],
-            rotor_thrust_n=out[:, _ROTORS:_QUAT],
-            attitude_reference_wxyz=out[:, _QUAT:_EULER_REF],
-            euler_reference_rad=out[:, _EULER_REF:_SLACK],
-            disturbance_estimate=out[:, _ESTIMATE:_SURFACE],
-            sliding_surface=out[:, _SURFACE:_N_OUT],
-            slack=out[:, _SLACK:_ESTIMATE],
-            saturated=flags[:, _SATURATED],
-            guarded=flags[:, _GUARDED],
+            thrust_n=out[_THRUST_VIEW],
+            torque_nm=out[_TORQUE_VIEW],
+            rotor_thrust_n=out[_ROTORS_VIEW],
+            attitude_reference_wxyz=out[_QUAT_VIEW],
+            euler_reference_rad=out[_EULER_REF_VIEW],
+            disturbance_estimate=out[_ESTIMATE_VIEW],
+            sliding_surface=out[_SURFACE_VIEW],
+            slack=out[_SLACK_VIEW],
+            saturated=flags[_SATURATED_VIEW],
+            guarded=flags[_GUARDED_VIEW],
         )
 
 
@@ -273,7 +276,10 @@ def _parameter_table(params: list[ControllerParams]) -> np.ndarray:
 
 
 @kernel
-def asmc_step(cascaded: bool, inputs: np.ndarray, table: np.ndarray, model: np.ndarray,
+def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
+              orientation: np.ndarray, angular_velocity: np.ndarray, position_ref: np.ndarray,
+              velocity_ref: np.ndarray, acceleration_ref: np.ndarray, yaw_ref: np.ndarray,
+              yaw_rate_ref: np.ndarray, table: np.ndarray, model: np.ndarray,
               centres: np.ndarray, scale: np.ndarray, offset: np.ndarray, exponent_gain: float,
               weights: np.ndarray, dt_adapt_s: float, out: np.ndarray, flags: np.ndarray) -> None:
     """One ASMC step of B vehicles: :func:`guard_inputs`, :func:`asmc_law`, then (where
@@ -281,17 +287,31 @@ def asmc_step(cascaded: bool, inputs: np.ndarray, table: np.ndarray, model: np.n
 
     Args:
         cascaded: formulation ``cascaded`` (else ``paper``).
-        inputs: (B, 24) state [p, v, q_wxyz, ω] and reference [p_r, v_r, a_r, ψ_r, ψ̇_r] rows;
-            invalid rows are replaced in place.
+        position … angular_velocity: the state (B, 3), (B, 3), (B, 4) q_wxyz, (B, 3)
+            (:class:`~.interface.VehicleState`); position_ref … yaw_rate_ref: the reference
+            (B, 3) × 3, (B,), (B,) (:class:`~.interface.ReferenceSample`). Read only.
         table: (B, 7, 6) per-vehicle parameters; model: (9,) the vehicle model.
         centres, scale, offset, exponent_gain: the RBF network (:func:`~.rbf.rbf_features`).
         weights: λ̂ (B, N, 6), updated in place; dt_adapt_s: adaptation step [s] (0: none).
         out: (B, 29) written with the outputs; flags: (B, 2) with saturated, guarded.
+
+    Raises:
+        ValueError: an input does not have one row per vehicle.
     """
-    features = np.empty(centres.shape[0])
-    xi = np.empty(centres.shape[1])
-    for b in range(inputs.shape[0]):
-        x, r, g = inputs[b, :_N_STATE], inputs[b, _N_STATE:], table[b]
+    n = table.shape[0]
+    if (position.shape[0] != n or velocity.shape[0] != n or orientation.shape[0] != n
+            or angular_velocity.shape[0] != n or position_ref.shape[0] != n
+            or velocity_ref.shape[0] != n or acceleration_ref.shape[0] != n
+            or yaw_ref.shape[0] != n or yaw_rate_ref.shape[0] != n):
+        raise ValueError("AdaptiveSlidingModeController: every input needs one row per vehicle")
+    x, r = np.empty(13), np.empty(11)
+    features, xi = np.empty(centres.shape[0]), np.empty(centres.shape[1])
+    for b in range(n):
+        x[0:3], x[3:6], x[6:10], x[10:13] = (position[b], velocity[b], orientation[b],
+                                             angular_velocity[b])
+        r[0:3], r[3:6], r[6:9] = position_ref[b], velocity_ref[b], acceleration_ref[b]
+        r[9], r[10] = yaw_ref[b], yaw_rate_ref[b]
+        g = table[b]
         valid = guard_inputs(x, r)
         saturated, guarded = asmc_law(cascaded, x, r, g, model, centres, scale, offset,
                                       exponent_gain, weights[b], xi, features, out[b])
