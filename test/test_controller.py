@@ -461,3 +461,61 @@ def test_reset_zeroes_the_weights_and_time_base(formulation: str) -> None:
     controller.update(100.0, VehicleState(*(np.repeat(getattr(states[0], f), 2, axis=0)
                                             for f in STATE_FIELDS)), make_reference(2))
     np.testing.assert_array_equal(controller.weights, 0.0)
+
+
+# --- (f) one compiled path: alone = in a batch, inputs read only, shapes checked -------------
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_a_vehicle_alone_equals_its_row_of_a_batch_with_other_gains(formulation: str) -> None:
+    rng = np.random.default_rng(4)
+    b = 3
+    params = [dataclasses.replace(PARAMS, formulation=formulation,
+                                  surface_slope=tuple(np.array(PARAMS.surface_slope) * (1 + i)),
+                                  tilt_kp=PARAMS.tilt_kp + i, max_tilt_rad=0.3 + 0.1 * i,
+                                  adaptation=dataclasses.replace(PARAMS.adaptation,
+                                                                 dead_zone=i == 1))
+              for i in range(b)]
+    states = [make_state(rng.normal(0, 0.2, (b, 3)) + HOVER_POINT, rng.normal(0, 0.5, (b, 3)),
+                         rng.normal(0, 0.2, (b, 3)), rng.normal(0, 1.0, (b, 3)))
+              for _ in range(5)]
+    reference = make_reference(b, yaw=0.2, yaw_rate=0.1)
+    batch = AdaptiveSlidingModeController(params)
+    batch_out = [output_arrays(batch.update(0.01 * k, s, reference)) for k, s in enumerate(states)]
+    for i in range(b):
+        alone = AdaptiveSlidingModeController([params[i]])
+        for k, s in enumerate(states):
+            out = output_arrays(alone.update(0.01 * k, row(s, i, STATE_FIELDS),
+                                             row(reference, i, REFERENCE_FIELDS)))
+            for name, value in out.items():
+                np.testing.assert_array_equal(value[0], batch_out[k][name][i], err_msg=name)
+        np.testing.assert_array_equal(alone.weights[0], batch.weights[i])
+    assert len({tuple(o["thrust_n"]) for o in batch_out}) > 1
+
+
+def test_guarding_does_not_touch_the_callers_arrays() -> None:
+    state = hover_state(2)
+    state.velocity_mps[0, 1] = math.nan
+    reference = make_reference(2)
+    reference.yaw_rad[1] = math.inf
+    before = [getattr(state, f).copy() for f in STATE_FIELDS]
+    before_ref = [getattr(reference, f).copy() for f in REFERENCE_FIELDS]
+    out = two_steps(make_controller("paper", 2), state, reference)
+    assert out.guarded.tolist() == [True, True]
+    for name, value in zip(STATE_FIELDS, before):
+        np.testing.assert_array_equal(getattr(state, name), value)
+    for name, value in zip(REFERENCE_FIELDS, before_ref):
+        np.testing.assert_array_equal(getattr(reference, name), value)
+
+
+def test_shapes_are_checked() -> None:
+    controller = make_controller("paper", 2)
+    with pytest.raises(ValueError, match="one row per vehicle"):
+        controller.update(0.0, hover_state(1), make_reference(2))
+    with pytest.raises(ValueError, match="one row per vehicle"):
+        controller.update(0.0, hover_state(2), make_reference(1))
+    with pytest.raises(ValueError, match="weights shape"):
+        controller.weights = np.zeros((1, 40, 6))
+    assigned = np.ones(controller.weights.shape)
+    controller.weights = assigned
+    two_steps(controller, hover_state(2, {"position_m": (0, 0.1)}), make_reference(2))
+    np.testing.assert_array_equal(assigned, 1.0)  # the controller adapts its own copy

@@ -299,17 +299,20 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
         ValueError: an input does not have one row per vehicle.
     """
     n = table.shape[0]
-    if (position.shape[0] != n or velocity.shape[0] != n or orientation.shape[0] != n
-            or angular_velocity.shape[0] != n or position_ref.shape[0] != n
-            or velocity_ref.shape[0] != n or acceleration_ref.shape[0] != n
-            or yaw_ref.shape[0] != n or yaw_rate_ref.shape[0] != n):
+    if not (_rows(position, n, 3) and _rows(velocity, n, 3) and _rows(orientation, n, 4)
+            and _rows(angular_velocity, n, 3) and _rows(position_ref, n, 3)
+            and _rows(velocity_ref, n, 3) and _rows(acceleration_ref, n, 3)
+            and yaw_ref.shape[0] == n and yaw_rate_ref.shape[0] == n):
         raise ValueError("AdaptiveSlidingModeController: every input needs one row per vehicle")
     x, r = np.empty(13), np.empty(11)
     features, xi = np.empty(centres.shape[0]), np.empty(centres.shape[1])
     for b in range(n):
-        x[0:3], x[3:6], x[6:10], x[10:13] = (position[b], velocity[b], orientation[b],
-                                             angular_velocity[b])
-        r[0:3], r[3:6], r[6:9] = position_ref[b], velocity_ref[b], acceleration_ref[b]
+        for i in range(3):
+            x[i], x[3 + i], x[10 + i] = position[b, i], velocity[b, i], angular_velocity[b, i]
+            r[i], r[3 + i] = position_ref[b, i], velocity_ref[b, i]
+            r[6 + i] = acceleration_ref[b, i]
+        for i in range(4):
+            x[6 + i] = orientation[b, i]
         r[9], r[10] = yaw_ref[b], yaw_rate_ref[b]
         g = table[b]
         valid = guard_inputs(x, r)
@@ -320,6 +323,12 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
         if dt_adapt_s > 0.0 and valid:
             robust_update(weights[b], features, out[b, _SURFACE:], g[_RATE], g[_MISC, _SIGMA],
                           g[_BOUND], g[_MISC, _DEAD_ZONE] > 0.5, g[_PHI], dt_adapt_s)
+
+
+@kernel
+def _rows(a: np.ndarray, n: int, width: int) -> bool:
+    """``a`` has shape (n, width)."""
+    return a.shape[0] == n and a.shape[1] == width
 
 
 @kernel
