@@ -299,9 +299,10 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
         ValueError: an input does not have one row per vehicle.
     """
     n = table.shape[0]
-    if not (_rows(position, n, 3) and _rows(velocity, n, 3) and _rows(orientation, n, 4)
-            and _rows(angular_velocity, n, 3) and _rows(position_ref, n, 3)
-            and _rows(velocity_ref, n, 3) and _rows(acceleration_ref, n, 3)
+    three, four = (n, 3), (n, 4)
+    if not (position.shape == three and velocity.shape == three and orientation.shape == four
+            and angular_velocity.shape == three and position_ref.shape == three
+            and velocity_ref.shape == three and acceleration_ref.shape == three
             and yaw_ref.shape[0] == n and yaw_rate_ref.shape[0] == n):
         raise ValueError("AdaptiveSlidingModeController: every input needs one row per vehicle")
     x, r = np.empty(13), np.empty(11)
@@ -323,12 +324,6 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
         if dt_adapt_s > 0.0 and valid:
             robust_update(weights[b], features, out[b, _SURFACE:], g[_RATE], g[_MISC, _SIGMA],
                           g[_BOUND], g[_MISC, _DEAD_ZONE] > 0.5, g[_PHI], dt_adapt_s)
-
-
-@kernel
-def _rows(a: np.ndarray, n: int, width: int) -> bool:
-    """``a`` has shape (n, width)."""
-    return a.shape[0] == n and a.shape[1] == width
 
 
 @kernel
@@ -395,15 +390,16 @@ def asmc_law(cascaded: bool, x: np.ndarray, r: np.ndarray, g: np.ndarray, model:
     s = out[_SURFACE:]  # S = ė + K e, Eq. (15)
     e_p = (x[0] - r[0], x[1] - r[1], x[2] - r[2])
     de_p = (x[3] - r[3], x[4] - r[4], x[5] - r[5])
+    a = np.empty(3)  # ẍ_r − K ė − C1 S − C2 sat(S/Φ) − Δ̂, translational rows
     for i in range(3):
         s[i] = de_p[i] + g[_K, i] * e_p[i]
+        a[i] = _reaching_law(g, i, r[6 + i], de_p[i], s[i], d[i])
     if cascaded:
-        u1, phi_r, theta_r, yaw_r, guarded = _cascaded_translation(r, de_p, s, g, x, d,
-                                                                   model[_U1_MAX])
+        u1, phi_r, theta_r, yaw_r, guarded = _cascaded_translation(a, r[9], g, x, model[_U1_MAX])
         slack = (0.0, 0.0)
     else:
         u1, phi_r, theta_r, yaw_r, guarded, slack_x, slack_y = _paper_translation(
-            r, e_p, de_p, s, g, roll, pitch, yaw, d, model[_U1_MAX])
+            a, r, e_p, de_p, g, roll, pitch, yaw, model[_U1_MAX])
         slack = (slack_x, slack_y)
     out[_SLACK], out[_SLACK + 1] = slack
 
@@ -434,10 +430,10 @@ def _reaching_law(g: np.ndarray, i: int, accel_ref: float, de: float, s: float,
 
 
 @kernel
-def _paper_translation(r: np.ndarray, e_p: tuple, de_p: tuple, s: np.ndarray, g: np.ndarray,
-                       roll: float, pitch: float, yaw: float, d: np.ndarray,
-                       u1_max: float) -> tuple:
-    """Fix 2 (tilt references) and the z/x/y rows of G⁻¹ (fix 3) for ``paper``.
+def _paper_translation(a: np.ndarray, r: np.ndarray, e_p: tuple, de_p: tuple, g: np.ndarray,
+                       roll: float, pitch: float, yaw: float, u1_max: float) -> tuple:
+    """Fix 2 (tilt references) and the z/x/y rows of G⁻¹ (fix 3) for ``paper``; ``a`` (3,) the
+    translational rows of :func:`_reaching_law`.
 
     Returns ``(u1, φ_r, θ_r, ψ_r, guarded, u5, u6)``; guarded: cos φ cos θ < min_tilt_cos.
     """
@@ -446,9 +442,7 @@ def _paper_translation(r: np.ndarray, e_p: tuple, de_p: tuple, s: np.ndarray, g:
     a_y = r[7] - misc[_TILT_KD] * de_p[1] - misc[_TILT_KP] * e_p[1]
     phi_r, theta_r = tilt_reference(a_x, a_y, yaw, misc[_MAX_TILT])
     # w = −f − Δ̂ + ẍ_r − K ė − C1 S − C2 sat(S/Φ), translational rows; −f = +g e_z.
-    w_x = _reaching_law(g, 0, r[6], de_p[0], s[0], d[0])
-    w_y = _reaching_law(g, 1, r[7], de_p[1], s[1], d[1])
-    w_z = _reaching_law(g, 2, r[8], de_p[2], s[2], d[2]) + GRAVITY_MPS2
+    w_x, w_y, w_z = a[0], a[1], a[2] + GRAVITY_MPS2
     cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
     g_x = cr * sp * cy + sr * sy
@@ -460,18 +454,16 @@ def _paper_translation(r: np.ndarray, e_p: tuple, de_p: tuple, s: np.ndarray, g:
 
 
 @kernel
-def _cascaded_translation(r: np.ndarray, de_p: tuple, s: np.ndarray, g: np.ndarray,
-                          x: np.ndarray, d: np.ndarray, u1_max: float) -> tuple:
-    """Thrust vector → collective thrust and attitude reference for ``cascaded``.
+def _cascaded_translation(a: np.ndarray, yaw_ref: float, g: np.ndarray, x: np.ndarray,
+                          u1_max: float) -> tuple:
+    """Thrust vector → collective thrust and attitude reference for ``cascaded``: the desired
+    acceleration ``a_d`` is ``a`` (3,), the translational rows of :func:`_reaching_law`.
 
     Returns ``(u1, φ_r, θ_r, ψ_r, guarded)``; guarded: the tilt limit acted.
     """
-    f_x, f_y, f_z, limited = specific_thrust(
-        _reaching_law(g, 0, r[6], de_p[0], s[0], d[0]),
-        _reaching_law(g, 1, r[7], de_p[1], s[1], d[1]),
-        _reaching_law(g, 2, r[8], de_p[2], s[2], d[2]), g[_MISC, _MAX_TILT])
-    u1, phi_r, theta_r, yaw_r = thrust_and_attitude(f_x, f_y, f_z, r[9], x[6], x[7], x[8], x[9],
-                                                    u1_max)
+    f_x, f_y, f_z, limited = specific_thrust(a[0], a[1], a[2], g[_MISC, _MAX_TILT])
+    u1, phi_r, theta_r, yaw_r = thrust_and_attitude(f_x, f_y, f_z, yaw_ref, x[6], x[7], x[8],
+                                                    x[9], u1_max)
     return u1, phi_r, theta_r, yaw_r, limited
 
 
