@@ -159,6 +159,7 @@ _THRUST_VIEW, _TORQUE_VIEW, _ROTORS_VIEW, _QUAT_VIEW, _EULER_REF_VIEW, _SLACK_VI
 _SATURATED_VIEW, _GUARDED_VIEW = (slice(None), _SATURATED), (slice(None), _GUARDED)
 
 _wrap_angle = kernel(wrap_angle)
+""":func:`~adaptive_smc.core.rotations.wrap_angle`, compiled for the kernels (float in, out)."""
 
 
 class AdaptiveSlidingModeController:
