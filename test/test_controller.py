@@ -1,6 +1,6 @@
 """The ASMC (adaptive_smc.core.controllers.asmc) against the paper's equations and the brief's
-corrections (§4): the 6×6 G(x) inverse, graceful handling of extreme inputs on the float (B = 1)
-and array (B > 1) paths, the tilt reference (fix 2) and closed-loop convergence, the boundary
+corrections (§4): the 6×6 G(x) inverse, graceful handling of extreme inputs alone (B = 1) and
+in a batch (B > 1), the tilt reference (fix 2) and closed-loop convergence, the boundary
 layer, and the adaptation switch."""
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ from adaptive_smc.core.controllers.asmc import (
     tilt_reference,
 )
 from adaptive_smc.core.controllers.interface import ControlOutput, ReferenceSample, VehicleState
-from adaptive_smc.core.numeric import BATCH, SCALAR
 from adaptive_smc.core.plant.sensors import SensorParams
 from adaptive_smc.core.plant.simulator import PlantParams
 from adaptive_smc.core.rotations import euler_zyx_to_quat
@@ -212,7 +211,7 @@ def test_rotor_thrusts_are_the_allocation_of_the_wrench(formulation: str) -> Non
     assert out.saturated.any() and not out.saturated.all()  # the sample exercises both
 
 
-# --- (b) graceful handling, float path (B = 1) and array path (B > 1) -------------------------
+# --- (b) graceful handling, alone (B = 1) and in a batch (B > 1) -----------------------------
 
 finite_big = st.floats(-1e6, 1e6)
 NON_FINITE = (math.nan, math.inf, -math.inf)
@@ -242,7 +241,7 @@ def batch_of(states: list[dict]) -> VehicleState:
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 @settings(max_examples=40, deadline=None)
 @given(states=st.lists(extreme_state, min_size=2, max_size=6))
-def test_extreme_states_give_finite_outputs_on_both_paths(formulation: str,
+def test_extreme_states_give_finite_outputs_alone_and_in_a_batch(formulation: str,
                                                           states: list[dict]) -> None:
     b = len(states)
     state = batch_of(states)
@@ -331,7 +330,7 @@ def test_positive_x_error_gives_negative_pitch_reference() -> None:
     phi_r, theta_r, _ = out.euler_reference_rad[0]
     assert theta_r < 0.0
     assert phi_r == pytest.approx(0.0, abs=1e-12)
-    phi_r, theta_r = tilt_reference(SCALAR, -1.0, 0.0, 0.0, 0.5)
+    phi_r, theta_r = tilt_reference(-1.0, 0.0, 0.0, 0.5)
     assert theta_r < 0.0 and phi_r == pytest.approx(0.0, abs=1e-15)
 
 
@@ -349,22 +348,17 @@ def test_tilt_reference_inverts_small_angle_dynamics(yaw_deg: float) -> None:
     psi = math.radians(yaw_deg)
     M = np.array([[math.cos(psi), math.sin(psi)], [math.sin(psi), -math.cos(psi)]])
     for a in ([0.3, 0.0], [0.0, -0.2], [-0.15, 0.25]):
-        phi_r, theta_r = tilt_reference(SCALAR, a[0], a[1], psi, 0.5)
+        phi_r, theta_r = tilt_reference(a[0], a[1], psi, 0.5)
         np.testing.assert_allclose(GRAVITY_MPS2 * M @ [theta_r, phi_r], a, atol=1e-12)
         # and the full Eq. (6)–(7) agree to first order in the tilt
         np.testing.assert_allclose(paper_horizontal_accel(phi_r, theta_r, psi), a, rtol=0.02,
                                    atol=2e-3)
 
 
-def test_tilt_reference_clips_and_batches() -> None:
-    phi_r, theta_r = tilt_reference(SCALAR, 100.0, -100.0, 0.0, 0.4)
+def test_tilt_reference_clips() -> None:
+    phi_r, theta_r = tilt_reference(100.0, -100.0, 0.0, 0.4)
     assert (phi_r, theta_r) == (0.4, 0.4)
-    a = np.array([[0.5, -20.0, 1.0], [0.2, 3.0, -1.0]])
-    yaw = np.array([0.3, 2.0, -2.5])
-    batch = np.array(tilt_reference(BATCH, a[0], a[1], yaw, 0.5))
-    for i in range(3):
-        np.testing.assert_allclose(tilt_reference(SCALAR, a[0, i], a[1, i], yaw[i], 0.5),
-                                   batch[:, i], rtol=1e-15)
+    assert tilt_reference(-100.0, 100.0, 0.0, 0.4) == (-0.4, -0.4)
 
 
 CLOSED_LOOP_YAWS = (0.0, math.pi / 2, math.pi, -math.pi / 2)
@@ -467,3 +461,61 @@ def test_reset_zeroes_the_weights_and_time_base(formulation: str) -> None:
     controller.update(100.0, VehicleState(*(np.repeat(getattr(states[0], f), 2, axis=0)
                                             for f in STATE_FIELDS)), make_reference(2))
     np.testing.assert_array_equal(controller.weights, 0.0)
+
+
+# --- (f) one compiled path: alone = in a batch, inputs read only, shapes checked -------------
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_a_vehicle_alone_equals_its_row_of_a_batch_with_other_gains(formulation: str) -> None:
+    rng = np.random.default_rng(4)
+    b = 3
+    params = [dataclasses.replace(PARAMS, formulation=formulation,
+                                  surface_slope=tuple(np.array(PARAMS.surface_slope) * (1 + i)),
+                                  tilt_kp=PARAMS.tilt_kp + i, max_tilt_rad=0.3 + 0.1 * i,
+                                  adaptation=dataclasses.replace(PARAMS.adaptation,
+                                                                 dead_zone=i == 1))
+              for i in range(b)]
+    states = [make_state(rng.normal(0, 0.2, (b, 3)) + HOVER_POINT, rng.normal(0, 0.5, (b, 3)),
+                         rng.normal(0, 0.2, (b, 3)), rng.normal(0, 1.0, (b, 3)))
+              for _ in range(5)]
+    reference = make_reference(b, yaw=0.2, yaw_rate=0.1)
+    batch = AdaptiveSlidingModeController(params)
+    batch_out = [output_arrays(batch.update(0.01 * k, s, reference)) for k, s in enumerate(states)]
+    for i in range(b):
+        alone = AdaptiveSlidingModeController([params[i]])
+        for k, s in enumerate(states):
+            out = output_arrays(alone.update(0.01 * k, row(s, i, STATE_FIELDS),
+                                             row(reference, i, REFERENCE_FIELDS)))
+            for name, value in out.items():
+                np.testing.assert_array_equal(value[0], batch_out[k][name][i], err_msg=name)
+        np.testing.assert_array_equal(alone.weights[0], batch.weights[i])
+    assert len({tuple(o["thrust_n"]) for o in batch_out}) > 1
+
+
+def test_guarding_does_not_touch_the_callers_arrays() -> None:
+    state = hover_state(2)
+    state.velocity_mps[0, 1] = math.nan
+    reference = make_reference(2)
+    reference.yaw_rad[1] = math.inf
+    before = [getattr(state, f).copy() for f in STATE_FIELDS]
+    before_ref = [getattr(reference, f).copy() for f in REFERENCE_FIELDS]
+    out = two_steps(make_controller("paper", 2), state, reference)
+    assert out.guarded.tolist() == [True, True]
+    for name, value in zip(STATE_FIELDS, before):
+        np.testing.assert_array_equal(getattr(state, name), value)
+    for name, value in zip(REFERENCE_FIELDS, before_ref):
+        np.testing.assert_array_equal(getattr(reference, name), value)
+
+
+def test_shapes_are_checked() -> None:
+    controller = make_controller("paper", 2)
+    with pytest.raises(ValueError, match="one row per vehicle"):
+        controller.update(0.0, hover_state(1), make_reference(2))
+    with pytest.raises(ValueError, match="one row per vehicle"):
+        controller.update(0.0, hover_state(2), make_reference(1))
+    with pytest.raises(ValueError, match="weights shape"):
+        controller.weights = np.zeros((1, 40, 6))
+    assigned = np.ones(controller.weights.shape)
+    controller.weights = assigned
+    two_steps(controller, hover_state(2, {"position_m": (0, 0.1)}), make_reference(2))
+    np.testing.assert_array_equal(assigned, 1.0)  # the controller adapts its own copy
