@@ -279,6 +279,15 @@ def evaluate_environments(ground_model: int, state: np.ndarray, vehicle: np.ndar
 
 
 @kernel
+def hold_command(rotor_thrust_n: np.ndarray, command_n: np.ndarray) -> None:
+    """``command_n`` (B, 4) = ``rotor_thrust_n`` (B, 4) [N] where finite, else 0."""
+    for i in range(command_n.shape[0]):
+        for k in range(4):
+            value = rotor_thrust_n[i, k]
+            command_n[i, k] = value if math.isfinite(value) else 0.0
+
+
+@kernel
 def step_flights(dt_s: float, ground_model: int, state: np.ndarray, rotor_cmd_n: np.ndarray,
                  vehicle: np.ndarray, environment: np.ndarray, random: np.ndarray,
                  turbulence_noise: np.ndarray, turbulence_k: int, gust_noise: np.ndarray,
@@ -402,10 +411,12 @@ class BatchPlant:
                         dtype=object)
 
     def set_rotor_command(self, rotor_thrust_n: np.ndarray) -> None:
-        """Rotor thrust commands (B, 4) [N], held until the next call (clamped by the motors)."""
-        command = np.empty((self.size, 4))
-        command[:] = np.where(np.isfinite(rotor_thrust_n), rotor_thrust_n, 0.0)
-        self.rotor_command_n = command
+        """Rotor thrust commands (B, 4) [N], held until the next call (clamped by the motors;
+        a non-finite command is no thrust)."""
+        rotor_thrust_n = np.asarray(rotor_thrust_n, dtype=float)
+        if rotor_thrust_n.shape != (self.size, 4):
+            rotor_thrust_n = np.broadcast_to(rotor_thrust_n, (self.size, 4))
+        hold_command(rotor_thrust_n, self.rotor_command_n)
 
     def refresh_environment(self) -> None:
         """Re-evaluate the environment held over the next step (and :attr:`true_disturbance`)
