@@ -58,7 +58,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..rotations import quat_multiply, quat_to_matrix
+from ..jit import kernel
 from ..vehicle import VehicleParams
 from .asmc import INPUT_BOUND
 
@@ -68,8 +68,18 @@ INTEGRATOR_FADE_RATE_RADPS = math.radians(400.0)
 MAX_INTEGRATION_STEP_S = 0.05
 """Longest step the rate integrator integrates (a stalled input does not wind it up) [s]."""
 
-_CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])
-_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+# Columns of one vehicle's row in AttitudeRateController.gain_rows (each axis triple x, y, z).
+ATTITUDE_GAIN = 0  # attitude P [1/s], the yaw gain already divided by the yaw weight
+YAW_WEIGHT = 3
+MAX_RATE = 4
+RATE_P = 7
+RATE_I = 10
+RATE_D = 13
+RATE_INTEGRATOR_LIMIT = 16
+INERTIA = 19  # the model's (J_x, J_y, J_z) [kg·m²]
+GAIN_COLUMNS = 22
+
+_IDENTITY = (1.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -115,44 +125,259 @@ class AttitudeRateParams:
     rate_integrator_limit: tuple[float, float, float] = (30.0, 30.0, 4.0)
 
 
-def _valid_rows(*arrays: np.ndarray) -> np.ndarray:
-    """(B,) True where every component of every (B, k) array is finite and ≤ INPUT_BOUND."""
-    ok = np.ones(arrays[0].shape[0], dtype=bool)
-    for a in arrays:
-        ok &= (np.abs(a) <= INPUT_BOUND).all(axis=1)  # False for NaN too
-    return ok
+def gain_rows(params: list[AttitudeRateParams], vehicles: list[VehicleParams]) -> np.ndarray:
+    """The (B, :data:`GAIN_COLUMNS`) parameter rows the compiled loops read (column constants
+    above), one per flight."""
+    rows = np.empty((len(params), GAIN_COLUMNS))
+    for row, p, vehicle in zip(rows, params, vehicles):
+        if not 0.0 <= p.yaw_weight <= 1.0:
+            raise ValueError(f"yaw_weight: {p.yaw_weight}; allowed: 0 … 1")
+        row[ATTITUDE_GAIN:ATTITUDE_GAIN + 3] = p.attitude_gain
+        # PX4 AttitudeControl::setProportionalGain: K_ψ / w keeps the small-error yaw gain K_ψ.
+        row[ATTITUDE_GAIN + 2] /= p.yaw_weight if p.yaw_weight > 1e-4 else 1.0
+        row[YAW_WEIGHT] = p.yaw_weight
+        for column, value in ((MAX_RATE, p.max_rate_radps), (RATE_P, p.rate_p),
+                              (RATE_I, p.rate_i), (RATE_D, p.rate_d),
+                              (RATE_INTEGRATOR_LIMIT, p.rate_integrator_limit),
+                              (INERTIA, vehicle.inertia_kgm2)):
+            row[column:column + 3] = value
+    return rows
 
 
-def _unit(q: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit quaternions (identity where invalid or zero) and the mask without the zero ones.
-    Scaled by the largest component first, so any finite quaternion normalises."""
-    q = np.where(ok[:, None], q, _IDENTITY)
-    scale = np.max(np.abs(q), axis=1, keepdims=True)
-    ok = ok & (scale[:, 0] > 0.0)
-    q = np.where(ok[:, None], q / np.where(ok[:, None], scale, 1.0), _IDENTITY)
-    return q / np.linalg.norm(q, axis=1, keepdims=True), ok
+# --- compiled law, one vehicle (tuples in, state rows updated in place) --------------------
+
+@kernel
+def within_bound(values: tuple) -> bool:
+    """True when every component is finite and within ±INPUT_BOUND (False for NaN)."""
+    for v in values:  # noqa: SIM110 (numba compiles no generator expressions)
+        if not abs(v) <= INPUT_BOUND:
+            return False
+    return True
 
 
-def _canonical(q: np.ndarray) -> np.ndarray:
+@kernel
+def quat_multiply(p: tuple, q: tuple) -> tuple[float, float, float, float]:
+    """Hamilton product ``p ⊗ q`` of quaternions ``(w, x, y, z)`` (the scalar form of
+    :func:`~adaptive_smc.core.rotations.quat_multiply`)."""
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+    return (pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw)
+
+
+@kernel
+def _conjugate(q: tuple) -> tuple[float, float, float, float]:
+    return q[0], -q[1], -q[2], -q[3]
+
+
+@kernel
+def _unit(q: tuple) -> tuple[bool, tuple]:
+    """(ok, unit quaternion): scaled by the largest component first, so any finite quaternion
+    normalises; the zero quaternion is not ok (identity)."""
+    scale = max(abs(q[0]), abs(q[1]), abs(q[2]), abs(q[3]))
+    if not scale > 0.0:
+        return False, _IDENTITY
+    w, x, y, z = q[0] / scale, q[1] / scale, q[2] / scale, q[3] / scale
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    return True, (w / norm, x / norm, y / norm, z / norm)
+
+
+@kernel
+def _canonical(q: tuple) -> tuple[float, float, float, float]:
     """q or −q (the same rotation), whichever has its first non-negligible component positive:
     w ≥ 0, and a deterministic axis for a 180° rotation (w = 0) as in PX4's
     ``matrix::Quaternion::canonical``."""
-    first = np.argmax(np.abs(q) > 1e-12, axis=1)
-    sign = np.where(q[np.arange(q.shape[0]), first] < 0.0, -1.0, 1.0)
-    return q * sign[:, None]
+    lead = q[0]
+    for c in q:
+        if abs(c) > 1e-12:
+            lead = c
+            break
+    return (-q[0], -q[1], -q[2], -q[3]) if lead < 0.0 else q
 
 
-def _shortest_rotation(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Quaternion of the shortest rotation taking unit vector a onto b (B, 3), and a (B,) mask
-    of where it is defined (not where a = −b)."""
-    q = np.concatenate([1.0 + np.sum(a * b, axis=1, keepdims=True), np.cross(a, b)], axis=1)
-    norm = np.linalg.norm(q, axis=1, keepdims=True)
-    defined = norm[:, 0] > 1e-6
-    return q / np.where(defined[:, None], norm, 1.0), defined
+@kernel
+def _shortest_rotation(a: tuple, b: tuple) -> tuple[bool, tuple]:
+    """(defined, quaternion of the shortest rotation taking unit vector a onto b); not
+    defined where a = −b."""
+    q = (1.0 + (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]), a[1] * b[2] - a[2] * b[1],
+         a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if not norm > 1e-6:
+        return False, q
+    return True, (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
+
+
+@kernel
+def _body_z_in_world(q: tuple) -> tuple[float, float, float]:
+    """R e_z, the third column of R(q)."""
+    w, x, y, z = q
+    return 2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)
+
+
+@kernel
+def _world_z_in_body(q: tuple) -> tuple[float, float, float]:
+    """Rᵀ e_z, the third row of R(q)."""
+    w, x, y, z = q
+    return 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+
+
+@kernel
+def attitude_law(gains: np.ndarray, valid: bool, orientation: tuple, reference: tuple,
+                 yaw_rate_ff: float, rate: np.ndarray) -> bool:
+    """Attitude loop of one vehicle (module docstring): writes the body-rate setpoint ``rate``
+    (3,) [rad/s] and returns True, or zeroes it and returns False when ``valid`` is False or an
+    input is invalid.
+
+    Args:
+        gains: the vehicle's row of :func:`gain_rows`.
+        valid: the caller's verdict on inputs it checked itself.
+        orientation, reference: q and q_d ``(w, x, y, z)`` world←body (any scale).
+        yaw_rate_ff: world-z yaw-rate feed-forward [rad/s].
+    """
+    q_ok, q = _unit(orientation)
+    q_d_ok, q_d = _unit(reference)
+    if not (valid and within_bound(orientation) and within_bound(reference)
+            and abs(yaw_rate_ff) <= INPUT_BOUND and q_ok and q_d_ok):
+        rate[:] = 0.0
+        return False
+    defined, tilt = _shortest_rotation(_body_z_in_world(q), _body_z_in_world(q_d))
+    q_red = quat_multiply(tilt, q) if defined else q_d
+    q_mix = _canonical(quat_multiply(_conjugate(q_red), q_d))
+    half = gains[YAW_WEIGHT] * math.asin(min(max(q_mix[3], -1.0), 1.0))
+    q_w = quat_multiply(q_red, (math.cos(half), 0.0, 0.0, math.sin(half)))
+    q_e = _canonical(quat_multiply(_conjugate(q), q_w))
+    world_z = _world_z_in_body(q)
+    for j in range(3):
+        limit = gains[MAX_RATE + j]
+        value = gains[ATTITUDE_GAIN + j] * 2.0 * q_e[1 + j] + world_z[j] * yaw_rate_ff
+        rate[j] = min(max(value, -limit), limit)
+    return True
+
+
+@kernel
+def rate_law(gains: np.ndarray, dt_s: float, started: bool, valid: bool, omega: tuple,
+             setpoint: tuple, saturated: bool, integral: np.ndarray, last_rate: np.ndarray,
+             torque: np.ndarray) -> bool:
+    """Rate loop of one vehicle (module docstring): writes ``torque`` (3,) [N·m] and updates
+    its ``integral`` and ``last_rate`` (3,) in place; returns False (zero torque, integral
+    kept) when ``valid`` is False or an input is invalid.
+
+    Args:
+        dt_s: time since the previous step [s]; no derivative and no integration unless
+            positive and finite; integration uses at most :data:`MAX_INTEGRATION_STEP_S`.
+        started: ``last_rate`` holds a previous measurement (not the first step).
+        saturated: the previous allocation clipped a rotor: the integrator may only unwind.
+    """
+    ok = valid and within_bound(omega) and within_bound(setpoint)
+    step = math.isfinite(dt_s) and dt_s > 0.0
+    for j in range(3):
+        measured = omega[j] if ok else 0.0
+        error = (setpoint[j] if ok else 0.0) - measured
+        accel = (measured - last_rate[j]) / dt_s if step and started else 0.0
+        command = gains[RATE_P + j] * error + integral[j] - gains[RATE_D + j] * accel
+        torque[j] = gains[INERTIA + j] * command if ok else 0.0
+        if step:
+            ratio = error / INTEGRATOR_FADE_RATE_RADPS
+            fade = max(0.0, 1.0 - ratio * ratio)
+            limit = gains[RATE_INTEGRATOR_LIMIT + j]
+            grown = integral[j] + fade * gains[RATE_I + j] * error * min(dt_s,
+                                                                        MAX_INTEGRATION_STEP_S)
+            grown = min(max(grown, -limit), limit)
+            # Conditional integration: while saturated, only moves towards zero are allowed.
+            if ok and not (saturated and abs(grown) > abs(integral[j])):
+                integral[j] = grown
+        if ok or not started:
+            last_rate[j] = measured
+    return ok
+
+
+@kernel
+def attitude_rate_step(gains: np.ndarray, dt_s: float, started: bool, valid: bool,
+                       orientation: tuple, omega: tuple, reference: tuple, yaw_rate_ff: float,
+                       saturated: bool, integral: np.ndarray, last_rate: np.ndarray,
+                       rate_setpoint: np.ndarray, torque: np.ndarray) -> tuple[bool, bool]:
+    """Both loops of one vehicle (:func:`attitude_law`, then :func:`rate_law` on its setpoint,
+    skipped — zero torque, state kept — when the attitude input is invalid); returns whether
+    the attitude and the rate inputs were valid."""
+    attitude_ok = attitude_law(gains, valid, orientation, reference, yaw_rate_ff,
+                               rate_setpoint)
+    setpoint = (rate_setpoint[0], rate_setpoint[1], rate_setpoint[2])
+    rate_ok = rate_law(gains, dt_s, started, attitude_ok, omega, setpoint, saturated, integral,
+                       last_rate, torque)
+    return attitude_ok, rate_ok
+
+
+# --- compiled batch loops (B vehicles; the controller's arrays updated in place) -----------
+
+@kernel
+def _vec3(row: np.ndarray) -> tuple[float, float, float]:
+    return row[0], row[1], row[2]
+
+
+@kernel
+def _quat(row: np.ndarray) -> tuple[float, float, float, float]:
+    return row[0], row[1], row[2], row[3]
+
+
+@kernel
+def _attitude_rates(gains: np.ndarray, orientation: np.ndarray, reference: np.ndarray,
+                    yaw_rate_ff: np.ndarray, rate_setpoint: np.ndarray,
+                    invalid: np.ndarray) -> None:
+    b = gains.shape[0]
+    if not (orientation.shape == (b, 4) and reference.shape == (b, 4)
+            and yaw_rate_ff.shape == (b,)):
+        raise ValueError("attitude_to_rate: (B, 4), (B, 4), (B,) expected")
+    for i in range(b):
+        invalid[i] = not attitude_law(gains[i], True, _quat(orientation[i]), _quat(reference[i]),
+                                      yaw_rate_ff[i], rate_setpoint[i])
+
+
+@kernel
+def _rate_torques(gains: np.ndarray, dt_s: float, started: np.ndarray, omega: np.ndarray,
+                  setpoint: np.ndarray, saturated: np.ndarray, integral: np.ndarray,
+                  last_rate: np.ndarray, invalid: np.ndarray, torque: np.ndarray) -> None:
+    b = gains.shape[0]
+    if not (omega.shape == (b, 3) and setpoint.shape == (b, 3) and saturated.shape == (b,)):
+        raise ValueError("rate_to_torque: (B, 3), (B, 3), (B,) expected")
+    for i in range(b):
+        invalid[i] = not rate_law(gains[i], dt_s, started[0], True, _vec3(omega[i]),
+                                  _vec3(setpoint[i]), saturated[i], integral[i], last_rate[i],
+                                  torque[i])
+    started[0] = True
+
+
+@kernel
+def _attitude_rate_steps(gains: np.ndarray, dt_s: float, started: np.ndarray,
+                         orientation: np.ndarray, omega: np.ndarray, reference: np.ndarray,
+                         yaw_rate_ff: np.ndarray, saturated: np.ndarray, integral: np.ndarray,
+                         last_rate: np.ndarray, rate_setpoint: np.ndarray,
+                         attitude_invalid: np.ndarray, rate_invalid: np.ndarray,
+                         torque: np.ndarray) -> None:
+    b = gains.shape[0]
+    if not (orientation.shape == (b, 4) and omega.shape == (b, 3) and reference.shape == (b, 4)
+            and yaw_rate_ff.shape == (b,) and saturated.shape == (b,)):
+        raise ValueError("AttitudeRateController.update: (B, 4), (B, 3), (B, 4), (B,), (B,) "
+                         "expected")
+    for i in range(b):
+        attitude_ok, rate_ok = attitude_rate_step(
+            gains[i], dt_s, started[0], True, _quat(orientation[i]), _vec3(omega[i]),
+            _quat(reference[i]), yaw_rate_ff[i], saturated[i], integral[i], last_rate[i],
+            rate_setpoint[i], torque[i])
+        attitude_invalid[i], rate_invalid[i] = not attitude_ok, not rate_ok
+    started[0] = True
+
+
+def _floats(a: np.ndarray) -> np.ndarray:
+    return np.asarray(a, dtype=np.float64)
 
 
 class AttitudeRateController:
     """PX4's mc_att_control + mc_rate_control for B vehicles, torques in N·m (module docstring).
+
+    The methods are thin wrappers over the compiled kernels, which update the state arrays
+    below in place (``reset`` zeroes them in place too).
 
     Args:
         params: one :class:`AttitudeRateParams` per flight (B = ``len(params)``).
@@ -163,31 +388,25 @@ class AttitudeRateController:
         if not params or len(params) != len(vehicle):
             raise ValueError("AttitudeRateController: need one vehicle per parameter set "
                              "and at least one")
-        for p in params:
-            if not 0.0 <= p.yaw_weight <= 1.0:
-                raise ValueError(f"yaw_weight: {p.yaw_weight}; allowed: 0 … 1")
-        def rows(name: str) -> np.ndarray:
-            return np.array([getattr(p, name) for p in params], dtype=float)
         self.params = params
-        self._yaw_weight = rows("yaw_weight")[:, None]
-        gain = rows("attitude_gain")
-        # PX4 AttitudeControl::setProportionalGain: K_ψ / w keeps the small-error yaw gain K_ψ.
-        gain[:, 2] /= np.where(self._yaw_weight[:, 0] > 1e-4, self._yaw_weight[:, 0], 1.0)
-        self._attitude_gain = gain
-        self._max_rate = rows("max_rate_radps")
-        self._kp, self._ki, self._kd = rows("rate_p"), rows("rate_i"), rows("rate_d")
-        self._int_limit = rows("rate_integrator_limit")
-        self._inertia = np.array([v.inertia_kgm2 for v in vehicle], dtype=float)
+        self.gain_rows = gain_rows(params, vehicle)
+        """(B, :data:`GAIN_COLUMNS`) gains, limits and inertia the kernels read."""
         b = len(params)
         self.integral = np.zeros((b, 3))
         """Integral term I [rad/s²] (B, 3)."""
-        self._last_rate: np.ndarray | None = None
+        self.last_rate = np.zeros((b, 3))
+        """The previous measured body rate [rad/s] (B, 3), once :attr:`started`."""
+        self.started = np.zeros(1, dtype=bool)
+        """(1,) True once the rate loop has run since the last reset (the derivative then has
+        a previous rate)."""
         self.rate_setpoint = np.zeros((b, 3))
         """The last body-rate setpoint of :meth:`attitude_to_rate` [rad/s] (B, 3)."""
         self.attitude_invalid = np.zeros(b, dtype=bool)
         """(B,) True where the last :meth:`attitude_to_rate` input was invalid (output zeroed)."""
         self.rate_invalid = np.zeros(b, dtype=bool)
         """(B,) True where the last :meth:`rate_to_torque` input was invalid (output zeroed)."""
+        self._no_feed_forward = np.zeros(b)
+        self._not_saturated = np.zeros(b, dtype=bool)
 
     @property
     def size(self) -> int:
@@ -196,36 +415,23 @@ class AttitudeRateController:
 
     def reset(self) -> None:
         """Zero the integrators and forget the previous rate (start of a new flight)."""
-        self.integral[:] = 0.0
-        self.rate_setpoint[:] = 0.0
-        self._last_rate = None
-        self.attitude_invalid[:] = False
-        self.rate_invalid[:] = False
+        for state in (self.integral, self.last_rate, self.started, self.rate_setpoint,
+                      self.attitude_invalid, self.rate_invalid):
+            state[:] = 0
+
+    def _feed_forward(self, yaw_rate_ff_radps: np.ndarray | None) -> np.ndarray:
+        return self._no_feed_forward if yaw_rate_ff_radps is None else _floats(yaw_rate_ff_radps)
+
+    def _saturation(self, saturated: np.ndarray | None) -> np.ndarray:
+        return self._not_saturated if saturated is None else np.asarray(saturated, dtype=bool)
 
     def attitude_to_rate(self, orientation_wxyz: np.ndarray, attitude_reference_wxyz: np.ndarray,
                          yaw_rate_ff_radps: np.ndarray | None = None) -> np.ndarray:
         """Body-rate setpoint (B, 3) [rad/s] FLU from attitude q and reference q_d (B, 4),
         world←body, plus an optional world-z yaw-rate feed-forward (B,) [rad/s]."""
-        q, q_d = np.asarray(orientation_wxyz, float), np.asarray(attitude_reference_wxyz, float)
-        ff = (np.zeros(q.shape[0]) if yaw_rate_ff_radps is None
-              else np.asarray(yaw_rate_ff_radps, float))
-        ok = _valid_rows(q, q_d, ff[:, None])
-        q, ok = _unit(q, ok)
-        q_d, ok = _unit(q_d, ok)
-        r = quat_to_matrix(q)
-        z, z_d = r[:, :, 2], quat_to_matrix(q_d)[:, :, 2]
-        tilt, defined = _shortest_rotation(z, z_d)
-        q_red = np.where(defined[:, None], quat_multiply(tilt, q), q_d)
-        q_mix = _canonical(quat_multiply(q_red * _CONJUGATE, q_d))
-        half = self._yaw_weight * np.arcsin(np.clip(q_mix[:, 3:4], -1.0, 1.0))
-        yaw_part = np.concatenate([np.cos(half), np.zeros_like(half), np.zeros_like(half),
-                                   np.sin(half)], axis=1)
-        q_e = _canonical(quat_multiply(q * _CONJUGATE, quat_multiply(q_red, yaw_part)))
-        rate = self._attitude_gain * 2.0 * q_e[:, 1:]
-        rate += r[:, 2, :] * np.where(ok, ff, 0.0)[:, None]  # Rᵀ e_z: world z in body axes
-        rate = np.clip(rate, -self._max_rate, self._max_rate)
-        self.attitude_invalid = ~ok
-        self.rate_setpoint = np.where(ok[:, None], rate, 0.0)
+        _attitude_rates(self.gain_rows, _floats(orientation_wxyz),
+                        _floats(attitude_reference_wxyz), self._feed_forward(yaw_rate_ff_radps),
+                        self.rate_setpoint, self.attitude_invalid)
         return self.rate_setpoint.copy()
 
     def rate_to_torque(self, dt_s: float, angular_velocity_radps: np.ndarray,
@@ -240,32 +446,11 @@ class AttitudeRateController:
             saturated: (B,) True where the previous allocation clipped a rotor: those
                 integrators may only unwind (anti-windup).
         """
-        omega = np.asarray(angular_velocity_radps, float)
-        setpoint = np.asarray(rate_setpoint_radps, float)
-        ok = _valid_rows(omega, setpoint)
-        omega = np.where(ok[:, None], omega, 0.0)
-        error = np.where(ok[:, None], setpoint, 0.0) - omega
-        step_ok = math.isfinite(dt_s) and dt_s > 0.0
-        if step_ok and self._last_rate is not None:
-            accel = (omega - self._last_rate) / dt_s
-        else:
-            accel = np.zeros_like(omega)
-        command = self._kp * error + self.integral - self._kd * accel
-        torque = np.where(ok[:, None], self._inertia * command, 0.0)
-
-        if step_ok:
-            fade = np.maximum(0.0, 1.0 - (error / INTEGRATOR_FADE_RATE_RADPS) ** 2)
-            grown = self.integral + fade * self._ki * error * min(dt_s, MAX_INTEGRATION_STEP_S)
-            grown = np.clip(grown, -self._int_limit, self._int_limit)
-            hold = ~ok[:, None]
-            if saturated is not None:
-                # Conditional integration: while saturated, only moves towards zero are allowed.
-                winding = np.abs(grown) > np.abs(self.integral)
-                hold = hold | (np.asarray(saturated, bool)[:, None] & winding)
-            self.integral = np.where(hold, self.integral, grown)
-        self._last_rate = (omega if self._last_rate is None
-                           else np.where(ok[:, None], omega, self._last_rate))
-        self.rate_invalid = ~ok
+        torque = np.empty((self.size, 3))
+        _rate_torques(self.gain_rows, float(dt_s), self.started,
+                      _floats(angular_velocity_radps), _floats(rate_setpoint_radps),
+                      self._saturation(saturated), self.integral, self.last_rate,
+                      self.rate_invalid, torque)
         return torque
 
     def update(self, dt_s: float, orientation_wxyz: np.ndarray,
@@ -274,7 +459,10 @@ class AttitudeRateController:
                saturated: np.ndarray | None = None) -> np.ndarray:
         """Both loops: torque (B, 3) [N·m] FLU; zero for a flight with any invalid input (its
         rate-loop state is then left as it was)."""
-        rate_sp = self.attitude_to_rate(orientation_wxyz, attitude_reference_wxyz,
-                                        yaw_rate_ff_radps)
-        rate_sp[self.attitude_invalid] = np.nan  # the rate loop then skips those flights
-        return self.rate_to_torque(dt_s, angular_velocity_radps, rate_sp, saturated)
+        torque = np.empty((self.size, 3))
+        _attitude_rate_steps(self.gain_rows, float(dt_s), self.started, _floats(orientation_wxyz),
+                             _floats(angular_velocity_radps), _floats(attitude_reference_wxyz),
+                             self._feed_forward(yaw_rate_ff_radps), self._saturation(saturated),
+                             self.integral, self.last_rate, self.rate_setpoint,
+                             self.attitude_invalid, self.rate_invalid, torque)
+        return torque
