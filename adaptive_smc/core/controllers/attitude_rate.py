@@ -369,7 +369,8 @@ def _attitude_rate_steps(gains: np.ndarray, dt_s: float, started: np.ndarray,
     started[0] = True
 
 
-def _floats(a: np.ndarray) -> np.ndarray:
+def float_array(a: np.ndarray) -> np.ndarray:
+    """``a`` as float64 (no copy when it is one): what the kernels are compiled for."""
     return np.asarray(a, dtype=np.float64)
 
 
@@ -420,7 +421,9 @@ class AttitudeRateController:
             state[:] = 0
 
     def _feed_forward(self, yaw_rate_ff_radps: np.ndarray | None) -> np.ndarray:
-        return self._no_feed_forward if yaw_rate_ff_radps is None else _floats(yaw_rate_ff_radps)
+        if yaw_rate_ff_radps is None:
+            return self._no_feed_forward
+        return float_array(yaw_rate_ff_radps)
 
     def _saturation(self, saturated: np.ndarray | None) -> np.ndarray:
         return self._not_saturated if saturated is None else np.asarray(saturated, dtype=bool)
@@ -429,8 +432,8 @@ class AttitudeRateController:
                          yaw_rate_ff_radps: np.ndarray | None = None) -> np.ndarray:
         """Body-rate setpoint (B, 3) [rad/s] FLU from attitude q and reference q_d (B, 4),
         world←body, plus an optional world-z yaw-rate feed-forward (B,) [rad/s]."""
-        _attitude_rates(self.gain_rows, _floats(orientation_wxyz),
-                        _floats(attitude_reference_wxyz), self._feed_forward(yaw_rate_ff_radps),
+        _attitude_rates(self.gain_rows, float_array(orientation_wxyz),
+                        float_array(attitude_reference_wxyz), self._feed_forward(yaw_rate_ff_radps),
                         self.rate_setpoint, self.attitude_invalid)
         return self.rate_setpoint.copy()
 
@@ -448,7 +451,7 @@ class AttitudeRateController:
         """
         torque = np.empty((self.size, 3))
         _rate_torques(self.gain_rows, float(dt_s), self.started,
-                      _floats(angular_velocity_radps), _floats(rate_setpoint_radps),
+                      float_array(angular_velocity_radps), float_array(rate_setpoint_radps),
                       self._saturation(saturated), self.integral, self.last_rate,
                       self.rate_invalid, torque)
         return torque
@@ -460,8 +463,9 @@ class AttitudeRateController:
         """Both loops: torque (B, 3) [N·m] FLU; zero for a flight with any invalid input (its
         rate-loop state is then left as it was)."""
         torque = np.empty((self.size, 3))
-        _attitude_rate_steps(self.gain_rows, float(dt_s), self.started, _floats(orientation_wxyz),
-                             _floats(angular_velocity_radps), _floats(attitude_reference_wxyz),
+        _attitude_rate_steps(self.gain_rows, float(dt_s), self.started,
+                             float_array(orientation_wxyz), float_array(angular_velocity_radps),
+                             float_array(attitude_reference_wxyz),
                              self._feed_forward(yaw_rate_ff_radps), self._saturation(saturated),
                              self.integral, self.last_rate, self.rate_setpoint,
                              self.attitude_invalid, self.rate_invalid, torque)

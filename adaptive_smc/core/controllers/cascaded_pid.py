@@ -57,13 +57,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..numeric import BATCH
-from ..rotations import quaternion_from_euler_ops
-from ..vehicle import GRAVITY_MPS2, VehicleParams, allocate
+from ..jit import kernel
+from ..rotations import quaternion_from_euler
+from ..vehicle import GRAVITY_MPS2, VehicleParams
 from .asmc import INPUT_BOUND
-from .attitude_rate import AttitudeRateController, AttitudeRateParams
+from .attitude_rate import (
+    AttitudeRateController,
+    AttitudeRateParams,
+    attitude_rate_step,
+    float_array,
+    within_bound,
+)
 from .interface import ControlOutput, ReferenceSample, VehicleState
-from .thrust_vector import attitude_and_thrust, limit_tilt
+from .thrust_vector import MIN_VERTICAL_FRACTION
 
 
 @dataclass(frozen=True)
@@ -132,50 +138,291 @@ class CascadedPIDParams:
     max_dt_s: float = 0.05
 
 
-_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+# Columns of one vehicle's row in CascadedPIDController.gain_rows (each axis triple x, y, z;
+# each limit triple horizontal, up, down — the order _limit_box reads).
+POSITION_GAIN = 0
+VELOCITY_P = 3
+VELOCITY_I = 6
+VELOCITY_D = 9
+VELOCITY_INTEGRATOR_LIMIT = 12
+DERIVATIVE_TIME_CONSTANT = 15  # 1/(2π f_c) of the velocity-derivative low-pass [s]
+MAX_VELOCITY = 16
+MAX_ACCELERATION = 19
+MAX_TILT = 22
+MAX_DT = 23
+MASS = 24  # the model's mass [kg]
+MAX_SPECIFIC_THRUST = 25  # 4 F_max / m [m/s²]
+ARM_LENGTH = 26
+MOMENT_RATIO = 27
+ROTOR_THRUST_MIN = 28
+ROTOR_THRUST_MAX = 29
+GAIN_COLUMNS = 30
+
+# Columns of the per-step output array; the ControlOutput fields are views into it.
+THRUST = 0
+TORQUE = 1
+ROTOR_THRUST = 4
+ATTITUDE_REFERENCE = 8
+EULER_REFERENCE = 12
+SLIDING_SURFACE = 15
+DISTURBANCE_ESTIMATE = 21  # always zero
+SLACK = 27  # always zero
+OUTPUT_COLUMNS = 29
+SATURATED, GUARDED = 0, 1  # columns of the per-step flags
+
+_ZERO = (0.0, 0.0, 0.0)
+_IDENTITY = (1.0, 0.0, 0.0, 0.0)
 
 
-def _limit_horizontal(x: np.ndarray, y: np.ndarray, limit: np.ndarray) -> tuple:
-    """(x, y) scaled so that its norm is at most ``limit`` (all (B,))."""
-    norm = np.sqrt(x * x + y * y)
-    scale = np.minimum(1.0, limit / np.maximum(norm, 1e-12))
-    return x * scale, y * scale
+def gain_rows(params: list[CascadedPIDParams]) -> np.ndarray:
+    """The (B, :data:`GAIN_COLUMNS`) parameter rows the compiled law reads (column constants
+    above), one per flight."""
+    rows = np.empty((len(params), GAIN_COLUMNS))
+    for row, p in zip(rows, params):
+        v = p.vehicle
+        for column, value in (
+                (POSITION_GAIN, p.position_gain), (VELOCITY_P, p.velocity_p),
+                (VELOCITY_I, p.velocity_i), (VELOCITY_D, p.velocity_d),
+                (VELOCITY_INTEGRATOR_LIMIT, p.velocity_integrator_limit),
+                (MAX_VELOCITY, (p.max_velocity_horizontal_mps, p.max_velocity_up_mps,
+                                p.max_velocity_down_mps)),
+                (MAX_ACCELERATION, (p.max_acceleration_horizontal_mps2,
+                                    p.max_acceleration_up_mps2, p.max_acceleration_down_mps2))):
+            row[column:column + 3] = value
+        row[DERIVATIVE_TIME_CONSTANT] = 1.0 / (2.0 * math.pi * p.velocity_derivative_cutoff_hz)
+        row[MAX_TILT], row[MAX_DT] = p.max_tilt_rad, p.max_dt_s
+        row[MASS], row[MAX_SPECIFIC_THRUST] = v.mass_kg, 4.0 * v.rotor_thrust_max_n / v.mass_kg
+        row[ARM_LENGTH], row[MOMENT_RATIO] = v.arm_length_m, v.moment_ratio_m
+        row[ROTOR_THRUST_MIN], row[ROTOR_THRUST_MAX] = v.rotor_thrust_min_n, v.rotor_thrust_max_n
+    return rows
+
+
+# --- transitional: compiled twins of thrust_vector.limit_tilt / attitude_and_thrust and of
+# vehicle.rotor_thrust_components, whose compiled forms are being written on another branch;
+# once merged, these three give way to imports of those.
+
+@kernel
+def specific_thrust(a_x: float, a_y: float, a_z: float,
+                    max_tilt_rad: float) -> tuple[float, float, float, bool]:
+    """:func:`~.thrust_vector.limit_tilt` for one vehicle: ``(f_x, f_y, f_z, limited)``."""
+    f_z = max(a_z + GRAVITY_MPS2, MIN_VERTICAL_FRACTION * GRAVITY_MPS2)
+    horizontal = math.sqrt(a_x * a_x + a_y * a_y)
+    limit = f_z * math.tan(max_tilt_rad)
+    scale = min(1.0, limit / max(horizontal, 1e-12))
+    return a_x * scale, a_y * scale, f_z, horizontal > limit
+
+
+@kernel
+def thrust_and_attitude(f_x: float, f_y: float, f_z: float, yaw_rad: float, w: float, x: float,
+                        y: float, z: float, u1_max: float) -> tuple[float, float, float, float]:
+    """:func:`~.thrust_vector.attitude_and_thrust` for one vehicle: ``(u1, φ_r, θ_r, ψ_r)``."""
+    norm = math.sqrt(f_x * f_x + f_y * f_y + f_z * f_z)
+    zx, zy, zz = f_x / norm, f_y / norm, f_z / norm
+    ch, sh = math.cos(yaw_rad), math.sin(yaw_rad)
+    yx, yy, yz = -zz * sh, zz * ch, zx * sh - zy * ch
+    yn = math.sqrt(yx * yx + yy * yy + yz * yz)
+    yx, yy, yz = yx / yn, yy / yn, yz / yn
+    xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
+    body_z = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+    u1 = min(max(f_x * body_z[0] + f_y * body_z[1] + f_z * body_z[2], 0.0), u1_max)
+    # ZYX Euler angles of R_d: φ = atan2(R21, R22), θ = −asin(R20), ψ = atan2(R10, R00).
+    return (u1, math.atan2(yz, zz), -math.asin(min(max(xz, -1.0), 1.0)), math.atan2(xy, xx))
+
+
+@kernel
+def rotor_thrust_components(arm_length_m: float, moment_ratio_m: float, thrust_n: float,
+                            tau_x: float, tau_y: float,
+                            tau_z: float) -> tuple[float, float, float, float]:
+    """:func:`~adaptive_smc.core.vehicle.rotor_thrust_components` (unclamped inverse of
+    Eq. (5)) for one vehicle: ``(F1, F2, F3, F4)`` [N]."""
+    quarter = 0.25 * thrust_n
+    roll = tau_x / (2.0 * arm_length_m)
+    pitch = tau_y / (2.0 * arm_length_m)
+    yaw = tau_z / (4.0 * moment_ratio_m)
+    return (quarter - pitch + yaw, quarter + roll - yaw, quarter + pitch + yaw,
+            quarter - roll - yaw)
+
+
+# --- compiled law, one vehicle --------------------------------------------------------------
+
+@kernel
+def _limit_box(v: tuple, gains: np.ndarray, column: int) -> tuple[float, float, float]:
+    """``v`` with its horizontal part scaled to norm ≤ ``gains[column]`` and its vertical
+    part clipped to ``[−gains[column + 2], gains[column + 1]]``."""
+    horizontal, up, down = gains[column], gains[column + 1], gains[column + 2]
+    scale = min(1.0, horizontal / max(math.sqrt(v[0] * v[0] + v[1] * v[1]), 1e-12))
+    return v[0] * scale, v[1] * scale, min(max(v[2], -down), up)
+
+
+@kernel
+def cascaded_pid_step(gains: np.ndarray, attitude_gains: np.ndarray, dt_s: float,
+                      started: bool, rate_started: bool, position: tuple, velocity: tuple,
+                      orientation: tuple, omega: tuple, ref_position: tuple,
+                      ref_velocity: tuple, ref_acceleration: tuple, yaw_ref: float,
+                      yaw_rate_ref: float, integral: np.ndarray, accel_filtered: np.ndarray,
+                      last_velocity: np.ndarray, was_saturated: bool,
+                      attitude_integral: np.ndarray, last_rate: np.ndarray,
+                      rate_setpoint: np.ndarray, out: np.ndarray) -> tuple:
+    """The cascaded PID for one vehicle (module docstring).
+
+    Writes the vehicle's row ``out`` (:data:`OUTPUT_COLUMNS`, zero-initialised) and updates
+    its velocity-loop state (``integral``, ``accel_filtered``, ``last_velocity``) and
+    attitude/rate-loop state (:func:`~.attitude_rate.attitude_rate_step`) in place.
+
+    Args:
+        gains, attitude_gains: the vehicle's rows of :func:`gain_rows` and
+            :func:`~.attitude_rate.gain_rows`.
+        dt_s: time since the previous step [s] (no filter or integrator step unless > 0).
+        started, rate_started: a previous step left ``last_velocity`` / ``last_rate``.
+        was_saturated: the previous allocation clipped a rotor.
+
+    Returns:
+        ``(saturated, guarded, attitude_ok, rate_ok)``.
+    """
+    x_ok = (within_bound(position) and within_bound(velocity) and within_bound(orientation)
+            and within_bound(omega) and max(abs(orientation[0]), abs(orientation[1]),
+                                            abs(orientation[2]), abs(orientation[3])) > 0.0)
+    r_ok = (within_bound(ref_position) and within_bound(ref_velocity)
+            and within_bound(ref_acceleration) and abs(yaw_ref) <= INPUT_BOUND
+            and abs(yaw_rate_ref) <= INPUT_BOUND)
+    # An invalid reference: hold the current position, heading 0; an invalid state: at rest at
+    # the reference position (hover thrust, zero torque, no integration).
+    if not r_ok:
+        ref_position = position if x_ok else _ZERO
+        ref_velocity = ref_acceleration = _ZERO
+        yaw_ref = yaw_rate_ref = 0.0
+    if not x_ok:
+        position, velocity, orientation, omega = ref_position, _ZERO, _IDENTITY, _ZERO
+
+    step = math.isfinite(dt_s) and dt_s > 0.0
+    if step and started and x_ok:
+        # Derivative on the measurement, first-order low-pass (PX4 MPC_VELD_LP).
+        alpha = dt_s / (dt_s + gains[DERIVATIVE_TIME_CONSTANT])
+        for j in range(3):
+            raw = (velocity[j] - last_velocity[j]) / dt_s
+            accel_filtered[j] = accel_filtered[j] + alpha * (raw - accel_filtered[j])
+    if x_ok or not started:
+        for j in range(3):
+            last_velocity[j] = velocity[j]
+
+    v_sp = _limit_box((ref_velocity[0] + gains[POSITION_GAIN] * (ref_position[0] - position[0]),
+                       ref_velocity[1] + gains[POSITION_GAIN + 1] * (ref_position[1]
+                                                                     - position[1]),
+                       ref_velocity[2] + gains[POSITION_GAIN + 2] * (ref_position[2]
+                                                                     - position[2])),
+                      gains, MAX_VELOCITY)
+    error = (v_sp[0] - velocity[0], v_sp[1] - velocity[1], v_sp[2] - velocity[2])
+    a_cmd = (ref_acceleration[0] + gains[VELOCITY_P] * error[0] + integral[0]
+             - gains[VELOCITY_D] * accel_filtered[0],
+             ref_acceleration[1] + gains[VELOCITY_P + 1] * error[1] + integral[1]
+             - gains[VELOCITY_D + 1] * accel_filtered[1],
+             ref_acceleration[2] + gains[VELOCITY_P + 2] * error[2] + integral[2]
+             - gains[VELOCITY_D + 2] * accel_filtered[2])
+    a = _limit_box(a_cmd, gains, MAX_ACCELERATION)
+    f_x, f_y, f_z, tilt_limited = specific_thrust(a[0], a[1], a[2], gains[MAX_TILT])
+    u1, roll_ref, pitch_ref, yaw_out = thrust_and_attitude(
+        f_x, f_y, f_z, yaw_ref, orientation[0], orientation[1], orientation[2], orientation[3],
+        gains[MAX_SPECIFIC_THRUST])
+
+    if step and x_ok:
+        asked = (f_x, f_y, f_z - GRAVITY_MPS2)
+        dt_int = min(dt_s, gains[MAX_DT])
+        for j in range(3):
+            limit = gains[VELOCITY_INTEGRATOR_LIMIT + j]
+            grown = min(max(integral[j] + gains[VELOCITY_I + j] * error[j] * dt_int, -limit),
+                        limit)
+            # Conditional integration: not while the error pushes into a limit, and (after a
+            # clipped allocation) not away from zero.
+            shortfall = a_cmd[j] - asked[j]  # non-zero where a limit acted (beyond rounding)
+            into_limit = abs(shortfall) > 1e-9 and error[j] * shortfall > 0.0
+            winding = was_saturated and abs(grown) > abs(integral[j])
+            if not (into_limit or winding):
+                integral[j] = grown
+
+    thrust = gains[MASS] * (u1 if x_ok else GRAVITY_MPS2)
+    q_ref = quaternion_from_euler(roll_ref, pitch_ref, yaw_out)
+    torque = out[TORQUE:TORQUE + 3]
+    attitude_ok, rate_ok = attitude_rate_step(
+        attitude_gains, dt_s, rate_started, x_ok, orientation, omega, q_ref, yaw_rate_ref,
+        was_saturated, attitude_integral, last_rate, rate_setpoint, torque)
+    # Allocation with per-rotor clamping (as vehicle.allocate).
+    rotors = rotor_thrust_components(gains[ARM_LENGTH], gains[MOMENT_RATIO], thrust, torque[0],
+                                     torque[1], torque[2])
+    saturated = False
+    for j in range(4):
+        clamped = min(max(rotors[j], gains[ROTOR_THRUST_MIN]), gains[ROTOR_THRUST_MAX])
+        saturated = saturated or abs(clamped - rotors[j]) > 1e-9
+        out[ROTOR_THRUST + j] = clamped
+
+    out[THRUST] = thrust
+    for j in range(4):
+        out[ATTITUDE_REFERENCE + j] = q_ref[j]
+    euler_ref = (roll_ref, pitch_ref, yaw_out)
+    for j in range(3):
+        out[EULER_REFERENCE + j] = euler_ref[j]
+    if x_ok:
+        for j in range(3):
+            out[SLIDING_SURFACE + j] = velocity[j] - v_sp[j]
+            out[SLIDING_SURFACE + 3 + j] = omega[j] - rate_setpoint[j]
+    return saturated, tilt_limited or not x_ok or not r_ok, attitude_ok, rate_ok
+
+
+@kernel
+def _vec3(row: np.ndarray) -> tuple[float, float, float]:
+    return row[0], row[1], row[2]
+
+
+@kernel
+def _cascaded_pid(gains: np.ndarray, attitude_gains: np.ndarray, dt_s: float,
+                  started: np.ndarray, rate_started: np.ndarray, position: np.ndarray,
+                  velocity: np.ndarray, orientation: np.ndarray, omega: np.ndarray,
+                  ref_position: np.ndarray, ref_velocity: np.ndarray,
+                  ref_acceleration: np.ndarray, yaw_ref: np.ndarray, yaw_rate_ref: np.ndarray,
+                  integral: np.ndarray, accel_filtered: np.ndarray, last_velocity: np.ndarray,
+                  saturated: np.ndarray, attitude_integral: np.ndarray, last_rate: np.ndarray,
+                  rate_setpoint: np.ndarray, attitude_invalid: np.ndarray,
+                  rate_invalid: np.ndarray, out: np.ndarray, flags: np.ndarray) -> None:
+    """:func:`cascaded_pid_step` for the B vehicles (rows)."""
+    b = gains.shape[0]
+    if not (position.shape == velocity.shape == omega.shape == ref_position.shape
+            == ref_velocity.shape == ref_acceleration.shape == (b, 3)
+            and orientation.shape == (b, 4) and yaw_ref.shape == yaw_rate_ref.shape == (b,)):
+        raise ValueError("CascadedPIDController.update: (B, 3) vectors, (B, 4) quaternions "
+                         "and (B,) yaw references expected")
+    for i in range(b):
+        q = orientation[i]
+        saturated[i], flags[i, GUARDED], attitude_ok, rate_ok = cascaded_pid_step(
+            gains[i], attitude_gains[i], dt_s, started[0], rate_started[0], _vec3(position[i]),
+            _vec3(velocity[i]), (q[0], q[1], q[2], q[3]), _vec3(omega[i]),
+            _vec3(ref_position[i]), _vec3(ref_velocity[i]), _vec3(ref_acceleration[i]),
+            yaw_ref[i], yaw_rate_ref[i], integral[i], accel_filtered[i], last_velocity[i],
+            saturated[i], attitude_integral[i], last_rate[i], rate_setpoint[i], out[i])
+        flags[i, SATURATED] = saturated[i]
+        attitude_invalid[i], rate_invalid[i] = not attitude_ok, not rate_ok
+    started[0] = rate_started[0] = True
 
 
 class CascadedPIDController:
     """The cascaded PID for B vehicles (one parameter set each). Implements
-    :class:`~.interface.Controller`; see the module docstring for the law."""
+    :class:`~.interface.Controller`; see the module docstring for the law.
+
+    :meth:`update` is a thin wrapper over the compiled kernel, which updates the state arrays
+    (:attr:`integral`, the filter, the attitude/rate loops' in :attr:`attitude`) in place."""
 
     def __init__(self, params: list[CascadedPIDParams]) -> None:
         if not params:
             raise ValueError("CascadedPIDController: need at least one parameter set")
-        def rows(name: str) -> np.ndarray:
-            return np.array([getattr(p, name) for p in params], dtype=float)
         self.params = params
-        self._kp, self._kv = rows("position_gain"), rows("velocity_p")
-        self._ki, self._kd = rows("velocity_i"), rows("velocity_d")
-        self._int_limit = rows("velocity_integrator_limit")
-        self._cutoff_hz = rows("velocity_derivative_cutoff_hz")[:, None]
-        self._vel_xy, self._vel_up, self._vel_down = (
-            rows(n) for n in ("max_velocity_horizontal_mps", "max_velocity_up_mps",
-                              "max_velocity_down_mps"))
-        self._acc_xy, self._acc_up, self._acc_down = (
-            rows(n) for n in ("max_acceleration_horizontal_mps2", "max_acceleration_up_mps2",
-                              "max_acceleration_down_mps2"))
-        self._max_tilt = rows("max_tilt_rad")
-        self._max_dt = rows("max_dt_s")
-        vehicles = [p.vehicle for p in params]
-        self._mass = np.array([v.mass_kg for v in vehicles])
-        self._u1_max = np.array([4.0 * v.rotor_thrust_max_n / v.mass_kg for v in vehicles])
-        # Flights sharing a vehicle model are allocated together.
-        self._allocation_groups = [(v, np.array([w == v for w in vehicles]))
-                                   for v in dict.fromkeys(vehicles)]
-        self.attitude = AttitudeRateController([p.attitude for p in params], vehicles)
+        self.gain_rows = gain_rows(params)
+        """(B, :data:`GAIN_COLUMNS`) gains, limits and vehicle model the kernel reads."""
+        self.attitude = AttitudeRateController([p.attitude for p in params],
+                                               [p.vehicle for p in params])
         b = len(params)
         self.integral = np.zeros((b, 3))
         """Velocity-loop integral term I [m/s²] (B, 3), world ENU."""
         self._accel_filtered = np.zeros((b, 3))
-        self._last_velocity: np.ndarray | None = None
+        self._last_velocity = np.zeros((b, 3))
+        self._started = np.zeros(1, dtype=bool)  # _last_velocity holds a previous step's
         self._last_t: float | None = None
         self._saturated = np.zeros(b, dtype=bool)
 
@@ -186,107 +433,41 @@ class CascadedPIDController:
 
     def reset(self) -> None:
         """Zero the integrators and filters and forget the time base (a new flight)."""
-        self.integral[:] = 0.0
-        self._accel_filtered[:] = 0.0
-        self._last_velocity = None
+        for state in (self.integral, self._accel_filtered, self._last_velocity, self._started,
+                      self._saturated):
+            state[:] = 0
         self._last_t = None
-        self._saturated[:] = False
         self.attitude.reset()
-
-    def _inputs(self, state: VehicleState, reference: ReferenceSample) -> tuple:
-        """State, reference and the (B,) masks of valid state / valid reference.
-
-        An invalid state is replaced by "at rest at the reference position" (so the
-        translational loop asks for hover), an invalid reference by "hold the current position,
-        heading 0" — the substitutes the ASMC uses."""
-        p, v = np.asarray(state.position_m, float), np.asarray(state.velocity_mps, float)
-        q = np.asarray(state.orientation_wxyz, float)
-        omega = np.asarray(state.angular_velocity_radps, float)
-        ref = [np.asarray(a, float) for a in (reference.position_m, reference.velocity_mps,
-                                              reference.acceleration_mps2)]
-        yaw = np.asarray(reference.yaw_rad, float)
-        yaw_rate = np.asarray(reference.yaw_rate_radps, float)
-        def ok(*arrays: np.ndarray) -> np.ndarray:
-            return np.all([(np.abs(a) <= INPUT_BOUND).all(axis=1) for a in arrays], axis=0)
-        x_ok = ok(p, v, q, omega) & (np.abs(q).max(axis=1) > 0.0)
-        r_ok = ok(*ref, yaw[:, None], yaw_rate[:, None])
-        hold = np.where(x_ok[:, None], p, 0.0)
-        ref = [np.where(r_ok[:, None], ref[0], hold)] + [np.where(r_ok[:, None], a, 0.0)
-                                                         for a in ref[1:]]
-        yaw, yaw_rate = np.where(r_ok, yaw, 0.0), np.where(r_ok, yaw_rate, 0.0)
-        p = np.where(x_ok[:, None], p, ref[0])
-        v = np.where(x_ok[:, None], v, 0.0)
-        q = np.where(x_ok[:, None], q, _IDENTITY)
-        omega = np.where(x_ok[:, None], omega, 0.0)
-        return (p, v, q, omega), (*ref, yaw, yaw_rate), x_ok, r_ok
 
     def update(self, t_s: float, state: VehicleState, reference: ReferenceSample) -> ControlOutput:
         """One control step at time ``t_s`` [s] (see the module docstring)."""
-        (p, v, q, omega), (p_r, v_r, a_r, yaw_r, yaw_rate_r), x_ok, r_ok = self._inputs(
-            state, reference)
         dt = 0.0  # first call, or a non-finite stamp (which does not become the time base)
         if math.isfinite(t_s):
             dt = 0.0 if self._last_t is None else t_s - self._last_t
             self._last_t = t_s
-        step = math.isfinite(dt) and dt > 0.0
-        if step and self._last_velocity is not None:
-            # Derivative on the measurement, first-order low-pass (PX4 MPC_VELD_LP).
-            raw = (v - self._last_velocity) / dt
-            alpha = dt / (dt + 1.0 / (2.0 * math.pi * self._cutoff_hz))
-            filtered = self._accel_filtered + alpha * (raw - self._accel_filtered)
-            self._accel_filtered = np.where(x_ok[:, None], filtered, self._accel_filtered)
-        self._last_velocity = (v if self._last_velocity is None
-                               else np.where(x_ok[:, None], v, self._last_velocity))
-
-        v_sp = v_r + self._kp * (p_r - p)
-        v_sp[:, 0], v_sp[:, 1] = _limit_horizontal(v_sp[:, 0], v_sp[:, 1], self._vel_xy)
-        v_sp[:, 2] = np.clip(v_sp[:, 2], -self._vel_down, self._vel_up)
-        error = v_sp - v
-        a_cmd = a_r + self._kv * error + self.integral - self._kd * self._accel_filtered
-        a = a_cmd.copy()
-        a[:, 0], a[:, 1] = _limit_horizontal(a[:, 0], a[:, 1], self._acc_xy)
-        a[:, 2] = np.clip(a[:, 2], -self._acc_down, self._acc_up)
-        f_x, f_y, f_z, tilt_limited = limit_tilt(BATCH, a[:, 0], a[:, 1], a[:, 2],
-                                                 self._max_tilt)
-        u1, euler_ref = attitude_and_thrust(BATCH, f_x, f_y, f_z, yaw_r, list(q.T), self._u1_max)
-
-        if step:
-            asked = np.stack([f_x, f_y, f_z - GRAVITY_MPS2], axis=1)
-            dt_int = np.minimum(dt, self._max_dt)[:, None]
-            grown = np.clip(self.integral + self._ki * error * dt_int,
-                            -self._int_limit, self._int_limit)
-            # Conditional integration: not while the error pushes into a limit, and (after a
-            # clipped allocation) not away from zero.
-            shortfall = a_cmd - asked  # non-zero where a limit acted (beyond rounding)
-            into_limit = (np.abs(shortfall) > 1e-9) & (error * shortfall > 0.0)
-            winding = self._saturated[:, None] & (np.abs(grown) > np.abs(self.integral))
-            hold = into_limit | winding | ~x_ok[:, None]
-            self.integral = np.where(hold, self.integral, grown)
-
-        thrust = self._mass * np.where(x_ok, u1, GRAVITY_MPS2)
-        attitude_ref = np.stack(quaternion_from_euler_ops(BATCH, *euler_ref), axis=1)
-        q_in = np.where(x_ok[:, None], q, np.nan)  # the attitude loop zeroes those torques
-        torque = self.attitude.update(dt, q_in, omega, attitude_ref, yaw_rate_r,
-                                      self._saturated)
-        rotors = np.empty((self.size, 4))
-        saturated = np.zeros(self.size, dtype=bool)
-        for vehicle, members in self._allocation_groups:
-            allocation = allocate(vehicle, thrust[members], torque[members])
-            rotors[members] = allocation.rotor_thrust_n
-            saturated[members] = allocation.saturated
-        self._saturated = saturated
-
         b = self.size
-        surface = np.concatenate([v - v_sp, omega - self.attitude.rate_setpoint], axis=1)
+        out = np.zeros((b, OUTPUT_COLUMNS))
+        flags = np.empty((b, 2), dtype=bool)
+        att = self.attitude
+        _cascaded_pid(self.gain_rows, att.gain_rows, float(dt), self._started, att.started,
+                      float_array(state.position_m), float_array(state.velocity_mps),
+                      float_array(state.orientation_wxyz),
+                      float_array(state.angular_velocity_radps),
+                      float_array(reference.position_m), float_array(reference.velocity_mps),
+                      float_array(reference.acceleration_mps2), float_array(reference.yaw_rad),
+                      float_array(reference.yaw_rate_radps), self.integral,
+                      self._accel_filtered, self._last_velocity, self._saturated, att.integral,
+                      att.last_rate, att.rate_setpoint, att.attitude_invalid, att.rate_invalid,
+                      out, flags)
         return ControlOutput(
-            thrust_n=thrust,
-            torque_nm=torque,
-            rotor_thrust_n=rotors,
-            attitude_reference_wxyz=attitude_ref,
-            euler_reference_rad=np.stack(euler_ref, axis=1),
-            disturbance_estimate=np.zeros((b, 6)),
-            sliding_surface=np.where(x_ok[:, None], surface, 0.0),
-            slack=np.zeros((b, 2)),
-            saturated=saturated.copy(),
-            guarded=tilt_limited | ~x_ok | ~r_ok,
+            thrust_n=out[:, THRUST],
+            torque_nm=out[:, TORQUE:TORQUE + 3],
+            rotor_thrust_n=out[:, ROTOR_THRUST:ROTOR_THRUST + 4],
+            attitude_reference_wxyz=out[:, ATTITUDE_REFERENCE:ATTITUDE_REFERENCE + 4],
+            euler_reference_rad=out[:, EULER_REFERENCE:EULER_REFERENCE + 3],
+            disturbance_estimate=out[:, DISTURBANCE_ESTIMATE:DISTURBANCE_ESTIMATE + 6],
+            sliding_surface=out[:, SLIDING_SURFACE:SLIDING_SURFACE + 6],
+            slack=out[:, SLACK:SLACK + 2],
+            saturated=flags[:, SATURATED],
+            guarded=flags[:, GUARDED],
         )
