@@ -169,6 +169,15 @@ DISTURBANCE_ESTIMATE = 21  # always zero
 SLACK = 27  # always zero
 OUTPUT_COLUMNS = 29
 SATURATED, GUARDED = 0, 1  # columns of the per-step flags
+# The ControlOutput fields as views (indices built once: slicing is the wrapper's main cost).
+_THRUST_N, _TORQUE_NM = np.s_[:, THRUST], np.s_[:, TORQUE:TORQUE + 3]
+_ROTOR_THRUST_N = np.s_[:, ROTOR_THRUST:ROTOR_THRUST + 4]
+_ATTITUDE_REFERENCE = np.s_[:, ATTITUDE_REFERENCE:ATTITUDE_REFERENCE + 4]
+_EULER_REFERENCE = np.s_[:, EULER_REFERENCE:EULER_REFERENCE + 3]
+_DISTURBANCE_ESTIMATE = np.s_[:, DISTURBANCE_ESTIMATE:DISTURBANCE_ESTIMATE + 6]
+_SLIDING_SURFACE = np.s_[:, SLIDING_SURFACE:SLIDING_SURFACE + 6]
+_SLACK = np.s_[:, SLACK:SLACK + 2]
+_SATURATED, _GUARDED = np.s_[:, SATURATED], np.s_[:, GUARDED]
 
 _ZERO = (0.0, 0.0, 0.0)
 _IDENTITY = (1.0, 0.0, 0.0, 0.0)
@@ -460,14 +469,14 @@ class CascadedPIDController:
                       att.last_rate, att.rate_setpoint, att.attitude_invalid, att.rate_invalid,
                       out, flags)
         return ControlOutput(
-            thrust_n=out[:, THRUST],
-            torque_nm=out[:, TORQUE:TORQUE + 3],
-            rotor_thrust_n=out[:, ROTOR_THRUST:ROTOR_THRUST + 4],
-            attitude_reference_wxyz=out[:, ATTITUDE_REFERENCE:ATTITUDE_REFERENCE + 4],
-            euler_reference_rad=out[:, EULER_REFERENCE:EULER_REFERENCE + 3],
-            disturbance_estimate=out[:, DISTURBANCE_ESTIMATE:DISTURBANCE_ESTIMATE + 6],
-            sliding_surface=out[:, SLIDING_SURFACE:SLIDING_SURFACE + 6],
-            slack=out[:, SLACK:SLACK + 2],
-            saturated=flags[:, SATURATED],
-            guarded=flags[:, GUARDED],
+            thrust_n=out[_THRUST_N],
+            torque_nm=out[_TORQUE_NM],
+            rotor_thrust_n=out[_ROTOR_THRUST_N],
+            attitude_reference_wxyz=out[_ATTITUDE_REFERENCE],
+            euler_reference_rad=out[_EULER_REFERENCE],
+            disturbance_estimate=out[_DISTURBANCE_ESTIMATE],
+            sliding_surface=out[_SLIDING_SURFACE],
+            slack=out[_SLACK],
+            saturated=flags[_SATURATED],
+            guarded=flags[_GUARDED],
         )
