@@ -49,6 +49,11 @@ Frames: quaternions ``[w, x, y, z]`` world (ENU) ← body (FLU); rates and torqu
 Every input component must be finite and within ±:data:`~.asmc.INPUT_BOUND`; a flight whose
 input is not gets a zero output, keeps its controller state, and is flagged in
 :attr:`AttitudeRateController.attitude_invalid` / :attr:`AttitudeRateController.rate_invalid`.
+
+Compiled (:mod:`adaptive_smc.core.jit`): the law is written once, for one vehicle —
+:func:`attitude_law`, :func:`rate_law` and both in :func:`attitude_rate_step`, which the
+cascaded PID's kernel calls too — and looped over the B vehicles by kernels that update the
+controller's state arrays in place; the class methods only prepare the arrays.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ multicopter position controller) with its attitude and rate loops (:mod:`.attitu
    (:mod:`.thrust_vector`);
 4. attitude and rate loops → body torques (:class:`~.attitude_rate.AttitudeRateController`),
    yaw-rate feed-forward ψ̇_r;
-5. allocation to rotor thrusts with per-rotor clamping (:func:`~adaptive_smc.core.vehicle.
+5. allocation to rotor thrusts with per-rotor clamping (as :func:`~adaptive_smc.core.vehicle.
    allocate`, the inverse of Eq. (5)).
 
 Anti-windup of the velocity integrator (K. J. Åström, T. Hägglund, *Advanced PID Control*,
@@ -48,6 +48,11 @@ and ``ω − ω_sp`` (body, rad/s); ``slack`` is zero; ``saturated`` comes from 
 ``guarded`` flags the tilt limit and invalid input. A vehicle whose state is not finite (or
 beyond ±:data:`~.asmc.INPUT_BOUND`) gets hover thrust and zero torque and no integration; an
 invalid reference is replaced by "hold the current position, heading 0".
+
+Compiled (:mod:`adaptive_smc.core.jit`): the law is written once, for one vehicle
+(:func:`cascaded_pid_step`), and looped over the B vehicles by one kernel per step that
+updates the controller's state arrays in place; :meth:`CascadedPIDController.update` only
+prepares the arrays and returns views of the kernel's output.
 """
 
 from __future__ import annotations
