@@ -233,6 +233,20 @@ def test_zero_quaternion_is_invalid_and_huge_finite_quaternion_is_fine() -> None
         np.repeat(quat(roll_deg=90.0), 2, axis=0), np.repeat(LEVEL, 2, axis=0)), atol=1e-9)
 
 
+def test_inputs_of_the_wrong_batch_size_are_refused() -> None:
+    """The compiled loops index without bounds checks: a wrong shape is a ValueError."""
+    c = controller(b=2)
+    two = np.repeat(LEVEL, 2, axis=0)
+    with pytest.raises(ValueError):
+        c.attitude_to_rate(LEVEL, two)
+    with pytest.raises(ValueError):
+        c.rate_to_torque(DT_S, np.zeros((2, 3)), np.zeros((1, 3)))
+    with pytest.raises(ValueError):
+        c.update(DT_S, two, np.zeros((2, 3)), two, np.zeros(3))
+    with pytest.raises(ValueError):
+        c.attitude_to_rate(np.zeros((2, 3)), two)
+
+
 # --- closed loop on the real plant -----------------------------------------------------------
 
 def fly_attitude_step(initial_euler_deg: list[tuple], params: list[AttitudeRateParams],

@@ -185,6 +185,16 @@ def test_invalid_input_gives_finite_guarded_output_for_that_flight_only(where, b
         np.testing.assert_array_equal(faulty.integral[1], 0.0)
 
 
+def test_inputs_of_the_wrong_batch_size_are_refused() -> None:
+    """The compiled law indexes without bounds checks: a wrong shape is a ValueError."""
+    state, ref = make_inputs(2)
+    with pytest.raises(ValueError):
+        CascadedPIDController([PARAMS] * 3).update(0.0, state, ref)
+    state.orientation_wxyz = np.zeros((2, 3))
+    with pytest.raises(ValueError):
+        CascadedPIDController([PARAMS] * 2).update(0.0, state, ref)
+
+
 def test_time_base_guards() -> None:
     """First call, a repeated or backwards stamp, a non-finite stamp: no integration; a stall
     integrates at most max_dt_s."""
