@@ -413,6 +413,12 @@ class AttitudeRateController:
         """(B,) True where the last :meth:`rate_to_torque` input was invalid (output zeroed)."""
         self._no_feed_forward = np.zeros(b)
         self._not_saturated = np.zeros(b, dtype=bool)
+        # Compile the kernels (or load them from the cache) now rather than in the first
+        # control step, which a real-time loop (vehicle double, MAVLink bridge) must not wait for.
+        level, still = np.tile([1.0, 0.0, 0.0, 0.0], (b, 1)), np.zeros((b, 3))
+        self.update(0.0, level, still, level)
+        self.rate_to_torque(0.0, still, self.attitude_to_rate(level, level))
+        self.reset()
 
     @property
     def size(self) -> int:

@@ -439,6 +439,12 @@ class CascadedPIDController:
         self._started = np.zeros(1, dtype=bool)  # _last_velocity holds a previous step's
         self._last_t: float | None = None
         self._saturated = np.zeros(b, dtype=bool)
+        # Compile the kernel (or load it from the cache) now rather than in the first control
+        # step, which a real-time loop must not wait for.
+        zero = np.zeros((b, 3))
+        self.update(0.0, VehicleState(zero, zero, np.tile([1.0, 0.0, 0.0, 0.0], (b, 1)), zero),
+                    ReferenceSample(zero, zero, zero, np.zeros(b), np.zeros(b)))
+        self.reset()
 
     @property
     def size(self) -> int:
