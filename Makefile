@@ -55,6 +55,8 @@ test: bootstrap
 	@domain=$$(( $$$$ % 100 + 1 )); \
 	echo "make test: ruff check"; \
 	lint_rc=0; $(VENV_ENV) ruff check . || lint_rc=$$?; \
+	echo "make test: compiling the kernels (adaptive-smc compile; seconds, cached)"; \
+	$(VENV_ENV) $(VENV_ABS)/bin/adaptive-smc compile || exit 1; \
 	echo "make test: pytest (ROS_DOMAIN_ID=$$domain, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)"; \
 	test_rc=0; $(VENV_ENV) ROS_DOMAIN_ID=$$domain ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
 		$(PY) -m pytest $(PYTEST_ARGS) || test_rc=$$?; \

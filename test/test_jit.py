@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from adaptive_smc.core import jit
 
 PROBE = ("from adaptive_smc.core.jit import CACHE_DIR, KERNEL_OPTIONS;"
@@ -57,3 +59,11 @@ def test_caches_of_other_versions_unused_for_two_weeks_are_removed(tmp_path):
     os.utime(stale, (old, old))
     jit._prune_siblings(current)
     assert current.exists() and recent.exists() and not stale.exists()
+@pytest.mark.slow
+def test_adaptive_smc_compile_fills_the_cache(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["ADAPTIVE_SMC_CACHE_DIR"] = str(tmp_path)
+    done = subprocess.run([sys.executable, "-m", "adaptive_smc.cli", "compile"], env=env,
+                          capture_output=True, text=True, timeout=600, check=True)
+    assert "done in" in done.stdout
+    assert len(list(tmp_path.rglob("*.nbi"))) >= 3

@@ -1,5 +1,5 @@
 """Rotations (adaptive_smc.core.rotations): round trips, the paper's thrust direction (Eq. (6)–(8)),
-Euler-rate kinematics against finite differences, SCALAR vs BATCH, and the shared frame vectors."""
+Euler-rate kinematics against finite differences, and the shared frame vectors."""
 
 from __future__ import annotations
 
@@ -12,18 +12,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from adaptive_smc.core.numeric import BATCH, SCALAR
 from adaptive_smc.core.rotations import (
-    euler_from_quaternion,
-    euler_from_quaternion_ops,
     euler_rates_from_body_rates,
-    euler_rates_from_body_rates_ops,
     euler_zyx_to_quat,
     quat_multiply,
     quat_to_euler_zyx,
     quat_to_matrix,
-    quaternion_from_euler,
-    quaternion_from_euler_ops,
     small_rotation_quat,
     wrap_angle,
 )
@@ -132,43 +126,24 @@ def test_euler_rates_match_finite_difference_of_integrated_rotation(
     minus = quat_to_euler_zyx(quat_multiply(q0, back))
     numeric = angle_diff(plus, minus) / (2.0 * h)
     roll, pitch, _ = quat_to_euler_zyx(q0)
-    analytic = np.array(euler_rates_from_body_rates_ops(SCALAR, roll, pitch, *omega))
+    analytic = np.array(euler_rates_from_body_rates(roll, pitch, *omega))
     np.testing.assert_allclose(analytic, numeric, rtol=1e-5, atol=1e-5)
 
 
 def test_euler_rates_hand_checked() -> None:
     """Level: Euler rates equal body rates; rolled 90°: body q is a yaw rate, body r a −pitch
     rate."""
-    np.testing.assert_allclose(euler_rates_from_body_rates_ops(SCALAR, 0.0, 0.0, 0.1, 0.2, 0.3),
+    np.testing.assert_allclose(euler_rates_from_body_rates(0.0, 0.0, 0.1, 0.2, 0.3),
                                [0.1, 0.2, 0.3], atol=1e-15)
-    np.testing.assert_allclose(euler_rates_from_body_rates_ops(SCALAR, math.pi / 2, 0.0, 0, 1.0, 0),
+    np.testing.assert_allclose(euler_rates_from_body_rates(math.pi / 2, 0.0, 0, 1.0, 0),
                                [0.0, 0.0, 1.0], atol=1e-15)
-    np.testing.assert_allclose(euler_rates_from_body_rates_ops(SCALAR, math.pi / 2, 0.0, 0, 0, 1.0),
+    np.testing.assert_allclose(euler_rates_from_body_rates(math.pi / 2, 0.0, 0, 0, 1.0),
                                [0.0, -1.0, 0.0], atol=1e-15)
 
 
 def test_euler_rates_stay_finite_at_gimbal_lock() -> None:
-    rates = euler_rates_from_body_rates_ops(SCALAR, 0.3, math.pi / 2, 1.0, 1.0, 1.0)
+    rates = euler_rates_from_body_rates(0.3, math.pi / 2, 1.0, 1.0, 1.0)
     assert all(math.isfinite(v) for v in rates)
-
-
-def scalar_vs_batch(function, columns: list[np.ndarray]) -> None:
-    """``function(BATCH, *columns)`` equals ``function(SCALAR, *row)`` for every row."""
-    batch = np.array(function(BATCH, *columns))
-    for i in range(columns[0].shape[0]):
-        scalar = np.array(function(SCALAR, *[float(c[i]) for c in columns]))
-        np.testing.assert_allclose(scalar, batch[:, i], rtol=1e-15, atol=1e-15)
-
-
-@pytest.mark.parametrize("function,width", [(euler_from_quaternion_ops, 4),
-                                            (quaternion_from_euler_ops, 3),
-                                            (euler_rates_from_body_rates_ops, 5)])
-def test_scalar_and_batch_namespaces_agree(function, width: int) -> None:
-    rng = np.random.default_rng(7)
-    data = rng.uniform(-3.0, 3.0, size=(width, 64))
-    if function is euler_from_quaternion_ops:
-        data /= np.linalg.norm(data, axis=0)
-    scalar_vs_batch(function, list(data))
 
 
 def load_frames() -> dict:
@@ -187,18 +162,3 @@ def test_frames_json_enu_flu_quaternions(case: dict) -> None:
     back = np.degrees(quat_to_euler_zyx(np.array(case["enu_flu_quat_wxyz"])))
     np.testing.assert_allclose(angle_diff(np.radians(back), np.radians(case["enu_flu_rpy_deg"])),
                                0.0, atol=1e-9)
-
-
-@pytest.mark.parametrize("compiled,reference,width", [
-    (euler_from_quaternion, euler_from_quaternion_ops, 4),
-    (quaternion_from_euler, quaternion_from_euler_ops, 3),
-    (euler_rates_from_body_rates, euler_rates_from_body_rates_ops, 5)])
-def test_compiled_scalar_kernels_agree_with_the_namespace_forms(compiled, reference,
-                                                                width: int) -> None:
-    rng = np.random.default_rng(11)
-    data = rng.uniform(-3.0, 3.0, size=(64, width))
-    if width == 4:
-        data /= np.linalg.norm(data, axis=1, keepdims=True)
-    for row in data:
-        np.testing.assert_allclose(compiled(*row), reference(SCALAR, *row), rtol=1e-14,
-                                   atol=1e-15)

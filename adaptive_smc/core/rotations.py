@@ -6,9 +6,9 @@ Convention (brief §3, REP-103): world ENU (z up), body FLU. Euler angles are ZY
 Quaternions are Hamilton, ``[w, x, y, z]``, and rotate body vectors into the world
 (``v_world = q ⊗ v_body ⊗ q*``). Conversions to NED/FRD live only in the MAVLink layer.
 
-Each conversion is written once, component-wise, over a numeric namespace ``ops``
-(:mod:`.numeric`: floats or (B,) arrays); the array functions (``(..., k)`` in, ``(..., k)``
-out) are thin wrappers over those.
+Each conversion is written once, as a compiled kernel on one rotation's components
+(:mod:`.jit`; callable from Python with floats and from other kernels); the array functions
+(``(..., k)`` in, ``(..., k)`` out) are loops over those.
 """
 
 from __future__ import annotations
@@ -85,39 +85,6 @@ def rotation_vector_quaternion(x: float, y: float,
     half = 0.5 * angle
     scale = math.sin(half) / angle if angle > 1e-12 else 0.5
     return math.cos(half), x * scale, y * scale, z * scale
-
-
-# --- component-wise forms (ops: SCALAR or BATCH) -------------------------------------------
-
-def euler_from_quaternion_ops(ops, w, x, y, z) -> tuple:
-    """ZYX Euler angles ``(φ, θ, ψ)`` [rad] of a unit quaternion; θ ∈ [−π/2, π/2]."""
-    roll = ops.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = ops.arcsin(ops.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    yaw = ops.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def quaternion_from_euler_ops(ops, roll, pitch, yaw) -> list:
-    """Unit quaternion ``[w, x, y, z]`` of ``Rz(ψ) Ry(θ) Rx(φ)`` (angles in rad)."""
-    cr, sr = ops.cos(0.5 * roll), ops.sin(0.5 * roll)
-    cp, sp = ops.cos(0.5 * pitch), ops.sin(0.5 * pitch)
-    cy, sy = ops.cos(0.5 * yaw), ops.sin(0.5 * yaw)
-    return [cy * cp * cr + sy * sp * sr, cy * cp * sr - sy * sp * cr,
-            cy * sp * cr + sy * cp * sr, sy * cp * cr - cy * sp * sr]
-
-
-def euler_rates_from_body_rates_ops(ops, roll, pitch, p, q, r) -> list:
-    """ZYX Euler-angle rates ``[φ̇, θ̇, ψ̇]`` from body rates ``ω = [p, q, r]`` (FLU, rad/s).
-
-    ``φ̇ = p + (q sφ + r cφ) tθ``, ``θ̇ = q cφ − r sφ``, ``ψ̇ = (q sφ + r cφ)/cθ``
-    (standard kinematics, e.g. R. W. Beard, T. W. McLain, *Small Unmanned Aircraft*, 2012,
-    Eq. (3.3)). ``cos θ`` is kept ≥ 10⁻³ so the result stays finite (θ from
-    :func:`euler_from_quaternion_ops` is never beyond ±π/2).
-    """
-    sr, cr = ops.sin(roll), ops.cos(roll)
-    cp = ops.maximum(ops.cos(pitch), 1e-3)
-    qs_rc = q * sr + r * cr
-    return [p + qs_rc * ops.sin(pitch) / cp, q * cr - r * sr, qs_rc / cp]
 
 
 # --- array forms (..., k): loops over the compiled scalar forms -----------------------------

@@ -64,6 +64,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..jit import kernel
+from ..rotations import quaternion_product
 from ..vehicle import VehicleParams
 from .asmc import INPUT_BOUND
 
@@ -162,14 +163,8 @@ def within_bound(values: tuple) -> bool:
 
 @kernel
 def quat_multiply(p: tuple, q: tuple) -> tuple[float, float, float, float]:
-    """Hamilton product ``p ⊗ q`` of quaternions ``(w, x, y, z)`` (the scalar form of
-    :func:`~adaptive_smc.core.rotations.quat_multiply`)."""
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
-    return (pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw)
+    """Hamilton product ``p ⊗ q`` of quaternions given as tuples ``(w, x, y, z)``."""
+    return quaternion_product(p[0], p[1], p[2], p[3], q[0], q[1], q[2], q[3])
 
 
 @kernel

@@ -64,7 +64,7 @@ import numpy as np
 
 from ..jit import kernel
 from ..rotations import quaternion_from_euler
-from ..vehicle import GRAVITY_MPS2, VehicleParams
+from ..vehicle import GRAVITY_MPS2, VehicleParams, rotor_thrust_components
 from .asmc import INPUT_BOUND
 from .attitude_rate import (
     AttitudeRateController,
@@ -74,7 +74,7 @@ from .attitude_rate import (
     within_bound,
 )
 from .interface import ControlOutput, ReferenceSample, VehicleState
-from .thrust_vector import MIN_VERTICAL_FRACTION
+from .thrust_vector import specific_thrust, thrust_and_attitude
 
 
 @dataclass(frozen=True)
@@ -209,52 +209,6 @@ def gain_rows(params: list[CascadedPIDParams]) -> np.ndarray:
         row[ARM_LENGTH], row[MOMENT_RATIO] = v.arm_length_m, v.moment_ratio_m
         row[ROTOR_THRUST_MIN], row[ROTOR_THRUST_MAX] = v.rotor_thrust_min_n, v.rotor_thrust_max_n
     return rows
-
-
-# --- transitional: compiled twins of thrust_vector.limit_tilt / attitude_and_thrust and of
-# vehicle.rotor_thrust_components, whose compiled forms are being written on another branch;
-# once merged, these three give way to imports of those.
-
-@kernel
-def specific_thrust(a_x: float, a_y: float, a_z: float,
-                    max_tilt_rad: float) -> tuple[float, float, float, bool]:
-    """:func:`~.thrust_vector.limit_tilt` for one vehicle: ``(f_x, f_y, f_z, limited)``."""
-    f_z = max(a_z + GRAVITY_MPS2, MIN_VERTICAL_FRACTION * GRAVITY_MPS2)
-    horizontal = math.sqrt(a_x * a_x + a_y * a_y)
-    limit = f_z * math.tan(max_tilt_rad)
-    scale = min(1.0, limit / max(horizontal, 1e-12))
-    return a_x * scale, a_y * scale, f_z, horizontal > limit
-
-
-@kernel
-def thrust_and_attitude(f_x: float, f_y: float, f_z: float, yaw_rad: float, w: float, x: float,
-                        y: float, z: float, u1_max: float) -> tuple[float, float, float, float]:
-    """:func:`~.thrust_vector.attitude_and_thrust` for one vehicle: ``(u1, φ_r, θ_r, ψ_r)``."""
-    norm = math.sqrt(f_x * f_x + f_y * f_y + f_z * f_z)
-    zx, zy, zz = f_x / norm, f_y / norm, f_z / norm
-    ch, sh = math.cos(yaw_rad), math.sin(yaw_rad)
-    yx, yy, yz = -zz * sh, zz * ch, zx * sh - zy * ch
-    yn = math.sqrt(yx * yx + yy * yy + yz * yz)
-    yx, yy, yz = yx / yn, yy / yn, yz / yn
-    xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
-    body_z = (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
-    u1 = min(max(f_x * body_z[0] + f_y * body_z[1] + f_z * body_z[2], 0.0), u1_max)
-    # ZYX Euler angles of R_d: φ = atan2(R21, R22), θ = −asin(R20), ψ = atan2(R10, R00).
-    return (u1, math.atan2(yz, zz), -math.asin(min(max(xz, -1.0), 1.0)), math.atan2(xy, xx))
-
-
-@kernel
-def rotor_thrust_components(arm_length_m: float, moment_ratio_m: float, thrust_n: float,
-                            tau_x: float, tau_y: float,
-                            tau_z: float) -> tuple[float, float, float, float]:
-    """:func:`~adaptive_smc.core.vehicle.rotor_thrust_components` (unclamped inverse of
-    Eq. (5)) for one vehicle: ``(F1, F2, F3, F4)`` [N]."""
-    quarter = 0.25 * thrust_n
-    roll = tau_x / (2.0 * arm_length_m)
-    pitch = tau_y / (2.0 * arm_length_m)
-    yaw = tau_z / (4.0 * moment_ratio_m)
-    return (quarter - pitch + yaw, quarter + roll - yaw, quarter + pitch + yaw,
-            quarter - roll - yaw)
 
 
 # --- compiled law, one vehicle --------------------------------------------------------------

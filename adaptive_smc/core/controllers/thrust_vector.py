@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from ..jit import kernel
 from ..vehicle import GRAVITY_MPS2
 
@@ -73,27 +71,3 @@ def thrust_and_attitude(f_x: float, f_y: float, f_z: float, yaw_rad: float, w: f
     u1 = min(max(f_x * body_z[0] + f_y * body_z[1] + f_z * body_z[2], 0.0), u1_max)
     # ZYX Euler angles of R_d: φ = atan2(R21, R22), θ = −asin(R20), ψ = atan2(R10, R00).
     return (u1, math.atan2(yz, zz), -math.asin(min(max(xz, -1.0), 1.0)), math.atan2(xy, xx))
-
-
-# --- transitional array forms: the cascaded PID's calls until it is compiled too ----------
-
-def limit_tilt(_ops: object, a_x, a_y, a_z, max_tilt_rad) -> tuple:
-    """:func:`specific_thrust` element-wise on arrays (``_ops`` is ignored): ``(f_x, f_y, f_z,
-    limited)`` of the broadcast shape."""
-    rows = _elementwise(specific_thrust, a_x, a_y, a_z, max_tilt_rad)
-    return rows[0], rows[1], rows[2], rows[3] > 0.5
-
-
-def attitude_and_thrust(_ops: object, f_x, f_y, f_z, yaw_rad, quat: list, u1_max) -> tuple:
-    """:func:`thrust_and_attitude` element-wise on arrays (``_ops`` is ignored; ``quat`` the
-    four components): ``(u1, (φ_r, θ_r, ψ_r))`` of the broadcast shape."""
-    rows = _elementwise(thrust_and_attitude, f_x, f_y, f_z, yaw_rad, *quat, u1_max)
-    return rows[0], (rows[1], rows[2], rows[3])
-
-
-def _elementwise(scalar_kernel, *args) -> np.ndarray:
-    """``scalar_kernel`` applied to the broadcast ``args``: (outputs, *shape) floats."""
-    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in args))
-    flat = [a.ravel().tolist() for a in arrays]
-    out = np.array([scalar_kernel(*row) for row in zip(*flat)], dtype=float)
-    return out.T.reshape((-1, *arrays[0].shape))
