@@ -204,6 +204,12 @@ class AdaptiveSlidingModeController:
         self.adapting = True
         """False holds λ̂ (the estimate is still applied): frozen adaptation."""
         self._last_t: float | None = None
+        # Compile the kernels (or load them from the cache) now rather than in the first
+        # control step, which a real-time loop must not wait for; a first step adapts nothing.
+        b, zero = len(params), np.zeros((len(params), 3))
+        self.update(0.0, VehicleState(zero, zero, np.tile([1.0, 0.0, 0.0, 0.0], (b, 1)), zero),
+                    ReferenceSample(zero, zero, zero, np.zeros(b), np.zeros(b)))
+        self._last_t = None
 
     @property
     def weights(self) -> np.ndarray:

@@ -173,6 +173,16 @@ class ViconOdometry:
         self._samples = 0
         self._velocity_sq_error = np.zeros(len(params))
 
+    def load_kernels(self, state: np.ndarray) -> None:
+        """Compile (or load) the sampling kernels with scratch outputs (no noise consumed)."""
+        b = state.shape[0]
+        position, q, velocity, omega = (np.empty((b, 3)), np.empty((b, 4)), np.empty((b, 3)),
+                                        np.empty((b, 3)))
+        measure_odometry(state, np.zeros((b, 9)), self._sigma, self._rate_hz,
+                         self._last_position.copy(), True, position, q, velocity, omega)
+        accumulate_velocity_error(velocity, state, np.zeros(b))
+        rotate_vectors(q, velocity, True, np.empty((b, 3)))
+
     def sample(self, state: np.ndarray) -> Odometry:
         """Measure ``state`` (B, 17); the first sample's velocity is the true velocity."""
         b = state.shape[0]

@@ -393,6 +393,18 @@ class BatchPlant:
         self._held = np.zeros((len(params), HELD_COLUMNS))
         self.true_disturbance = self._held[:, H_TRUTH:H_TRUTH + 6]
         self.refresh_environment()
+        self._load_kernels()
+
+    def _load_kernels(self) -> None:
+        """Compile (or load from the cache) the step and sensor kernels now, on scratch copies,
+        rather than in the first physics tick, which a real-time loop must not wait for."""
+        b = self.size
+        step_flights(self.dt_s, self._ground_model, self.state.copy(),
+                     self.rotor_command_n.copy(), self.vehicle, self._environment,
+                     self._random.copy(), np.zeros((1, b, OU_GUSTS - OU_TURBULENCE)), 0,
+                     np.zeros((1, b, OU_COLUMNS - OU_GUSTS)), 0, self._held.copy(),
+                     self._status.copy(), self._crash_code.copy())
+        self._sensor.load_kernels(self.state)
 
     @property
     def time_s(self) -> float:
