@@ -7,7 +7,7 @@ Prints:
   time; baseline: the same physics stepped one flight at a time (a one-flight plant step,
   measured here and extrapolated to the experiment's step count);
 * one controller step (one vehicle), median and p99 over many steps, both formulations;
-  baseline: a bare PD attitude/thrust law with the same input/output handling.
+  baseline: a bare PD attitude/thrust law on the same inputs (prebuilt, untimed).
 
 Usage: ``python benchmarks/bench_experiment.py [--flights N] [--skip-experiment]``.
 """
@@ -47,32 +47,31 @@ def unbatched_plant_step_s(plant: PlantParams, n: int = 300) -> float:
     return float(np.median(_timed_steps(lambda i: one.step(), n)))
 
 
+def hover_states(n: int) -> list[VehicleState]:
+    """``n`` one-vehicle states around hover at 1 m (seeded noise), built before any timing:
+    the figures are the controller's step, not the building of its input."""
+    noise = np.random.default_rng(0).normal(0.0, 0.01, (n, 13))
+    return [VehicleState(x[None, 0:3] + [0, 0, 1.0], x[None, 3:6],
+                         np.array([[1.0, x[6], x[7], x[8]]]), x[None, 9:12]) for x in noise]
+
+
 def controller_step_times(formulation: str, n: int = 20000) -> np.ndarray:
-    """Per-step wall times [s] of the ASMC for one vehicle on a moving hover state."""
+    """Per-step wall times [s] of the ASMC's ``update`` for one vehicle on a moving hover
+    state (inputs prebuilt: :func:`hover_states`)."""
     ctrl = AdaptiveSlidingModeController([ControllerParams(formulation=formulation)])
-    rng = np.random.default_rng(0)
-    noise = rng.normal(0.0, 0.01, (n, 13))
+    states = hover_states(n)
     ref = ReferenceSample(np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 3)), np.zeros((1, 3)),
                           np.zeros(1), np.zeros(1))
-
-    def step(i: int) -> None:
-        x = noise[i]
-        state = VehicleState(x[None, 0:3] + [0, 0, 1.0], x[None, 3:6],
-                             np.array([[1.0, x[6], x[7], x[8]]]), x[None, 9:12])
-        ctrl.update(i * 0.01, state, ref)
-
-    return _timed_steps(step, n)
+    return _timed_steps(lambda i: ctrl.update(i * 0.01, states[i], ref), n)
 
 
 def pd_baseline_times(n: int = 20000) -> np.ndarray:
-    """A bare PD law with the same input packing (what any controller node must do)."""
-    rng = np.random.default_rng(0)
-    noise = rng.normal(0.0, 0.01, (n, 13))
+    """A bare PD law on the same prebuilt states, with an array out (what any controller
+    step must at least do)."""
+    states = hover_states(n)
 
     def step(i: int) -> None:
-        x = noise[i]
-        state = VehicleState(x[None, 0:3] + [0, 0, 1.0], x[None, 3:6],
-                             np.array([[1.0, x[6], x[7], x[8]]]), x[None, 9:12])
+        state = states[i]
         e = state.position_m[0] - [0.0, 0.0, 1.0]
         a = -4.0 * e - 3.0 * state.velocity_mps[0]
         np.array([0.8 * (GRAVITY_MPS2 + a[2]), a[0], a[1], 0.0])
@@ -94,7 +93,7 @@ def main() -> None:
         t = controller_step_times(formulation)
         print(f"  ASMC {formulation:9s}     median {np.median(t) * 1e6:6.1f} µs  "
               f"p99 {np.percentile(t, 99) * 1e6:6.1f} µs  "
-              f"({np.median(t) / np.median(base):.1f}× the PD baseline; target ≤ 50 µs)")
+              f"({np.median(t) / np.median(base):.1f}× the PD baseline; target ≤ 10 µs)")
 
     if args.skip_experiment:
         return
@@ -120,7 +119,7 @@ def main() -> None:
         run_experiment(cases, args.flights, Path(tmp) / "out", seed=0)
         total_s = time.perf_counter() - t0
     print(f"  end to end (+ bags, figures, summary): {total_s:6.1f} s  "
-          f"({flown / total_s:5.0f}× real time; target ≤ 60 s, aim ≤ 20 s)")
+          f"({flown / total_s:5.0f}× real time; target ≤ 10 s)")
 
 
 if __name__ == "__main__":
