@@ -211,6 +211,32 @@ def test_round_trip_full_record_and_storage_file_path(tmp_path: Path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b"]  # no .partial left
 
 
+def test_fast_message_writes_give_the_bytes_rosbags_writes(tmp_path: Path, monkeypatch):
+    """Rosbag2Writer.write_many and its packed MCAP records are a speed-up only: the same
+    flight written through rosbags' own per-message path gives identical files (a long
+    record, so that chunks are closed mid-bag too)."""
+    from rosbags.rosbag2.storage_mcap import McapWriter
+
+    from adaptive_smc.bag.rosbag2_writer import Rosbag2McapWriter
+
+    record = full_record(n=3000)
+    fast = write_flight_bag(tmp_path / "fast", record)
+
+    def one_by_one(self, messages):
+        for message in messages:
+            Writer.write(self, *message)
+
+    monkeypatch.setattr(Rosbag2McapWriter, "write", McapWriter.write)
+    monkeypatch.setattr(Rosbag2Writer, "write_many", one_by_one)
+    slow = write_flight_bag(tmp_path / "slow", record)
+    assert (fast / "fast.mcap").stat().st_size > 2**20  # more than one chunk
+    # the file's name is in its rosbag2 metadata record (same length: no offset moves)
+    assert ((fast / "fast.mcap").read_bytes().replace(b"fast.mcap", b"slow.mcap")
+            == (slow / "slow.mcap").read_bytes())
+    assert ((fast / "metadata.yaml").read_text().replace("fast", "slow")
+            == (slow / "metadata.yaml").read_text())
+
+
 def test_bag_is_standard_mcap_with_frames_and_stamps(tmp_path: Path):
     record = full_record(n=20)
     diagnostics = [(record.stamp_ns[5], 1, "controller", "saturated", {"u": 1.5})]
@@ -386,10 +412,11 @@ def test_interrupted_write_leaves_no_bag(tmp_path: Path, monkeypatch: pytest.Mon
     path = write_flight_bag(tmp_path / "b", old)
 
     class FailingWriter(Rosbag2Writer):
-        def write(self, connection, timestamp, data):
-            if timestamp > old.stamp_ns[2]:
-                raise OSError("disk full")
-            super().write(connection, timestamp, data)
+        def write_many(self, messages):
+            for connection, timestamp, data in messages:
+                if timestamp > old.stamp_ns[2]:
+                    raise OSError("disk full")
+                super().write_many([(connection, timestamp, data)])
 
     monkeypatch.setattr(bag_writer, "Rosbag2Writer", FailingWriter)
     with pytest.raises(OSError, match="disk full"):

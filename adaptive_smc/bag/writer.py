@@ -174,9 +174,7 @@ def _write_bag(path: Path, streams: list[_Stream]) -> None:
         conn_of = [connections[i] for i in topic_index.tolist()]
         data_of = [data for stream in streams for data in stream[3]]
         log_of = stamps.tolist()
-        write = writer.write
-        for k in order:
-            write(conn_of[k], log_of[k], data_of[k])
+        writer.write_many((conn_of[k], log_of[k], data_of[k]) for k in order)
 
 
 def write_flight_bag(path: str | os.PathLike[str], record: FlightRecord, *,
