@@ -81,13 +81,7 @@ def _not_real_time(out: Path) -> str | None:
     return None
 
 
-@pytest.mark.parametrize("autopilot,domain_offset", [
-    ("px4", 140),
-    pytest.param("ardupilot", 160, marks=pytest.mark.xfail(
-        strict=False, reason="known, open: in the two clean-clone CI runs after the standing-"
-        "vehicle engagement, ArduCopter's z came out 1.25x and (y 1.55x, z 2.1x, the plant "
-        "stalling 31-38 % of its ticks for 3 s mid-flight) while PX4 passed; cause (flow or "
-        "machine) not established"))])
+@pytest.mark.parametrize("autopilot,domain_offset", [("px4", 140), ("ardupilot", 160)])
 def test_case3_over_mavlink_tracks_within_the_margin_of_the_direct_run(
         tmp_path: Path, direct_run, autopilot: str, domain_offset: int):
     for attempt in (1, 2):

@@ -68,8 +68,8 @@ def controller_label(params: ControllerSpec) -> str:
 def build_controller(params: list[ControllerSpec]) -> Controller:
     """The batched controller for one parameter set per flight (all of one kind).
 
-    The ASMC runs on its array path even for one flight, so that a flight gives bit-identical
-    results alone or in a batch.
+    One flight and a batch run the same compiled loop, so a flight gives bit-identical results
+    alone or in a batch.
 
     Raises:
         ValueError: the batch mixes controller kinds, or a kind is unknown.
@@ -80,7 +80,7 @@ def build_controller(params: list[ControllerSpec]) -> Controller:
                          + ", ".join(sorted(k.__name__ for k in kinds)))
     kind = kinds.pop()
     if kind is ControllerParams:
-        return AdaptiveSlidingModeController(params, scalar=False)
+        return AdaptiveSlidingModeController(params)
     if kind is CascadedPIDParams:
         return CascadedPIDController(params)
     raise ValueError(f"simulate_batch: unknown controller parameters {kind.__name__}")

@@ -171,10 +171,8 @@ class AdaptiveSlidingModeController:
     in a batch. Per-vehicle gains may differ across the batch.
     """
 
-    def __init__(self, params: list[ControllerParams], scalar: bool | None = None) -> None:
-        """Args: params, one per vehicle; scalar: accepted for compatibility, without effect
-        (there is one compiled path for any B)."""
-        del scalar
+    def __init__(self, params: list[ControllerParams]) -> None:
+        """Args: params, one per vehicle (one compiled path for any B)."""
         if not params:
             raise ValueError("AdaptiveSlidingModeController: need at least one parameter set")
         first = params[0]
