@@ -212,21 +212,16 @@ def test_round_trip_full_record_and_storage_file_path(tmp_path: Path):
 
 
 def test_fast_message_writes_give_the_bytes_rosbags_writes(tmp_path: Path, monkeypatch):
-    """Rosbag2Writer.write_many and its packed MCAP records are a speed-up only: the same
+    """Rosbag2Writer.write_many and its vectorised MCAP records are a speed-up only: the same
     flight written through rosbags' own per-message path gives identical files (a long
     record, so that chunks are closed mid-bag too)."""
-    from rosbags.rosbag2.storage_mcap import McapWriter
-
-    from adaptive_smc.bag.rosbag2_writer import Rosbag2McapWriter
-
     record = full_record(n=3000)
     fast = write_flight_bag(tmp_path / "fast", record)
 
-    def one_by_one(self, messages):
-        for message in messages:
-            Writer.write(self, *message)
+    def one_by_one(self, connections, which, timestamps, data):
+        for k, timestamp in enumerate(timestamps.tolist()):
+            Writer.write(self, connections[which[k]], timestamp, data[k])
 
-    monkeypatch.setattr(Rosbag2McapWriter, "write", McapWriter.write)
     monkeypatch.setattr(Rosbag2Writer, "write_many", one_by_one)
     slow = write_flight_bag(tmp_path / "slow", record)
     assert (fast / "fast.mcap").stat().st_size > 2**20  # more than one chunk
@@ -412,11 +407,10 @@ def test_interrupted_write_leaves_no_bag(tmp_path: Path, monkeypatch: pytest.Mon
     path = write_flight_bag(tmp_path / "b", old)
 
     class FailingWriter(Rosbag2Writer):
-        def write_many(self, messages):
-            for connection, timestamp, data in messages:
-                if timestamp > old.stamp_ns[2]:
-                    raise OSError("disk full")
-                super().write_many([(connection, timestamp, data)])
+        def write_many(self, connections, which, timestamps, data):
+            keep = int(np.searchsorted(timestamps, old.stamp_ns[2], side="right"))
+            super().write_many(connections, which[:keep], timestamps[:keep], data[:keep])
+            raise OSError("disk full")
 
     monkeypatch.setattr(bag_writer, "Rosbag2Writer", FailingWriter)
     with pytest.raises(OSError, match="disk full"):

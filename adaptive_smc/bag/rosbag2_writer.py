@@ -9,18 +9,23 @@ Offered QoS profiles are the caller's, per connection (``add_connection``).
 
 Speed: rosbags spends ≈ 5 µs of Python per message (a ``BytesIO`` and five integer writes per
 record, a list search for the connection), 0.4 s for a flight bag's 73 000 messages — most of
-the experiment's end-to-end time. :meth:`Rosbag2Writer.write_many` checks the connections once
-and :meth:`Rosbag2McapWriter.write` packs each MCAP Message record's header with one
-``struct`` call; the file is byte for byte what rosbags writes (``test/test_bag_io.py``).
+the experiment's end-to-end time. :meth:`Rosbag2Writer.write_many` takes a whole time-ordered
+bag at once: the connections are checked once, and :meth:`Rosbag2McapWriter.write_batch`
+builds each chunk's Message records with NumPy (all headers in one array, joined with the
+data), closing chunks exactly where rosbags would. The file is byte for byte what rosbags'
+per-message path writes (``test/test_bag_io.py``).
 """
 
 from __future__ import annotations
 
 import struct
-from collections import Counter
-from collections.abc import Iterable, Mapping
+from collections import defaultdict
+from collections.abc import Mapping
+from io import BytesIO
+from itertools import chain
 from typing import ClassVar
 
+import numpy as np
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionMode
@@ -33,16 +38,28 @@ from rosbags.rosbag2.metadata import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_mcap import (
+    McapWriter,
+    PendingChunk,
+    write_record,
+    write_string,
+    write_uint32,
+    write_uint64,
+)
 
 ROS_DISTRO = "jazzy"
 INFINITE = QosTime(sec=9223372036, nsec=854775807)
 """RMW's infinite duration as rosbag2 writes it in metadata.yaml."""
 _ROSBAGS_DISTRO = "ros_distro: rosbags"
-MESSAGE_HEADER = struct.Struct("<BQHIQQ")
-"""MCAP Message record up to its data: opcode 0x05, record length, channel id, sequence,
-log time, publish time (little endian; the MCAP specification, "Message")."""
+MESSAGE_HEADER = np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"),
+                           ("sequence", "<u4"), ("log_time", "<u8"), ("publish_time", "<u8")])
+"""MCAP Message record up to its data (packed, 31 bytes; the MCAP specification, "Message")."""
 MESSAGE_OPCODE = 0x05
+RECORD_PREFIX = 9
+"""Opcode and length: the bytes of a record not counted in its length."""
+MESSAGE_INDEX_HEADER = struct.Struct("<BQHI")
+"""MCAP Message Index record up to its entries: opcode 0x07, length, channel id, entries'
+byte length (each entry: log time and offset in the chunk, two uint64)."""
 CHUNK_SIZE = 2**20
 """rosbags closes a chunk once it holds more than this many bytes."""
 
@@ -58,21 +75,84 @@ class Rosbag2McapWriter(McapWriter):
     def close(self, version: int, metadata: str) -> None:
         super().close(version, with_ros_distro(metadata))
 
-    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        """rosbags' ``McapWriter.write``, the record header packed at once (same bytes)."""
+    def write_batch(self, channels: np.ndarray, timestamps: np.ndarray,
+                    data: list[bytes]) -> None:
+        """rosbags' ``McapWriter.write`` for each message in turn, vectorised (same bytes):
+        channel ids (n,), log times [ns] (n,) and serialised messages, in writing order."""
+        n = len(data)
+        record = np.fromiter(map(len, data), dtype=np.int64, count=n) + MESSAGE_HEADER.itemsize
+        start = 0
+        while start < n:
+            base = self.chunk.bio.tell()
+            ends = base + np.cumsum(record[start:])
+            over = np.flatnonzero(ends > CHUNK_SIZE)  # rosbags closes after such a record
+            stop = start + int(over[0]) + 1 if over.size else n
+            self._append(channels[start:stop], timestamps[start:stop], data[start:stop],
+                         ends[:stop - start] - record[start:stop], record[start:stop])
+            if over.size:
+                self.close_chunk()
+            start = stop
+
+    def close_chunk(self) -> None:
+        """rosbags' ``McapWriter.close_chunk`` (Chunk record, a Message Index per channel, the
+        Chunk Index kept for the summary), the index entries written as one array each."""
         chunk = self.chunk
-        self.message_start_time = min(timestamp, self.message_start_time)
-        self.message_end_time = max(timestamp, self.message_end_time)
-        self.channel_stats[connection.id] += 1
-        chunk.message_start_time = min(timestamp, chunk.message_start_time)
-        chunk.message_end_time = max(timestamp, chunk.message_end_time)
-        bio = chunk.bio
-        chunk.msgs[connection.id].append((timestamp, bio.tell()))
-        bio.write(MESSAGE_HEADER.pack(MESSAGE_OPCODE, MESSAGE_HEADER.size - 9 + len(data),
-                                      connection.id, 0, timestamp, timestamp))
-        bio.write(data)
-        if bio.tell() > CHUNK_SIZE:
-            self.close_chunk()
+        rec = BytesIO()
+        write_uint64(rec, chunk.message_start_time)
+        write_uint64(rec, chunk.message_end_time)
+        write_uint64(rec, chunk.bio.tell())
+        write_uint32(rec, 0)
+        compressed = self.compressor(chunk.bio.getvalue())
+        write_string(rec, self.compression)
+        write_uint64(rec, len(compressed))
+        rec.write(compressed)
+        chunk_start = self.bio.tell()
+        write_record(self.bio, 0x06, rec)
+        chunk_end = self.bio.tell()
+        offsets: list[tuple[int, int]] = []
+        for cid, msgs in chunk.msgs.items():
+            offsets.append((cid, self.bio.tell()))
+            entries = np.array(msgs, dtype="<u8").tobytes()
+            self.bio.write(MESSAGE_INDEX_HEADER.pack(0x07, 6 + len(entries), cid, len(entries)))
+            self.bio.write(entries)
+        rec = BytesIO()
+        write_uint64(rec, chunk.message_start_time)
+        write_uint64(rec, chunk.message_end_time)
+        write_uint64(rec, chunk_start)
+        write_uint64(rec, chunk_end - chunk_start)
+        write_uint32(rec, len(offsets) * 10)
+        for cid, offset in offsets:
+            rec.write(struct.pack("<HQ", cid, offset))
+        write_uint64(rec, self.bio.tell() - chunk_end)
+        write_string(rec, self.compression)
+        write_uint64(rec, len(compressed))
+        write_uint64(rec, chunk.bio.tell())
+        self.chunks.append(rec)
+        self.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+
+    def _append(self, channels: np.ndarray, timestamps: np.ndarray, data: list[bytes],
+                offsets: np.ndarray, record_bytes: np.ndarray) -> None:
+        """Message records (``record_bytes`` each, starting at ``offsets`` in the chunk) into
+        the open chunk, with its index entries and statistics."""
+        chunk = self.chunk
+        headers = np.zeros(len(data), MESSAGE_HEADER)
+        headers["opcode"] = MESSAGE_OPCODE
+        headers["length"] = record_bytes - RECORD_PREFIX
+        headers["channel"] = channels
+        headers["log_time"] = headers["publish_time"] = timestamps
+        view, size = memoryview(headers.tobytes()), MESSAGE_HEADER.itemsize
+        chunk.bio.write(b"".join(chain.from_iterable(
+            (view[k * size:(k + 1) * size], d) for k, d in enumerate(data))))
+        first, last = int(timestamps.min()), int(timestamps.max())
+        self.message_start_time = min(first, self.message_start_time)
+        self.message_end_time = max(last, self.message_end_time)
+        chunk.message_start_time = min(first, chunk.message_start_time)
+        chunk.message_end_time = max(last, chunk.message_end_time)
+        _, first_index = np.unique(channels, return_index=True)
+        for cid in channels[np.sort(first_index)].tolist():  # index order: first appearance
+            mine = channels == cid
+            chunk.msgs[cid].extend(zip(timestamps[mine].tolist(), offsets[mine].tolist()))
+            self.channel_stats[cid] += int(mine.sum())
 
 
 class Rosbag2Writer(Writer):
@@ -81,27 +161,27 @@ class Rosbag2Writer(Writer):
     STORAGE_PLUGINS: ClassVar[Mapping[StoragePlugin, type[McapWriter]]] = {
         StoragePlugin.MCAP: Rosbag2McapWriter}
 
-    def write_many(self, messages: Iterable[tuple[Connection, int, bytes]]) -> None:
-        """``write`` for each ``(connection, timestamp [ns], data)``, the connections checked
-        once each (rosbags checks every message against the list of connections)."""
-        if self.compression_mode == CompressionMode.MESSAGE:  # rosbags compresses per message
-            for message in messages:
-                self.write(*message)
-            return
+    def write_many(self, connections: list[Connection], which: np.ndarray,
+                   timestamps: np.ndarray, data: list[bytes]) -> None:
+        """``write(connections[which[k]], timestamps[k], data[k])`` for every k in turn — a
+        whole bag at once (module docstring); timestamps in ns."""
         if not self.storage:
             raise WriterError("Bag was not opened.")
-        known = {id(c) for c in self.connections}
-        counts: Counter[int] = Counter()
-        write = self.storage.write
-        for connection, timestamp, data in messages:
-            if id(connection) not in known:
+        if self.compression_mode == CompressionMode.MESSAGE:  # rosbags compresses per message
+            for k, timestamp in enumerate(timestamps.tolist()):
+                self.write(connections[which[k]], timestamp, data[k])
+            return
+        for connection in connections:
+            if connection not in self.connections:
                 raise WriterError(f"Tried to write to unknown connection {connection!r}.")
-            write(connection, timestamp, data)
-            counts[connection.id] += 1
-            self.min_timestamp = min(timestamp, self.min_timestamp)
-            self.max_timestamp = max(timestamp, self.max_timestamp)
-        for cid, n in counts.items():
-            self.counts[cid] += n
+        if not data:
+            return
+        ids = np.array([c.id for c in connections], dtype=np.int64)
+        self.storage.write_batch(ids[which], np.asarray(timestamps, dtype=np.int64), data)
+        for index, count in enumerate(np.bincount(which, minlength=len(connections)).tolist()):
+            self.counts[connections[index].id] += count
+        self.min_timestamp = min(int(timestamps.min()), self.min_timestamp)
+        self.max_timestamp = max(int(timestamps.max()), self.max_timestamp)
 
     def close(self) -> None:
         super().close()

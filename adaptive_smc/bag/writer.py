@@ -166,15 +166,14 @@ def _write_bag(path: Path, streams: list[_Stream]) -> None:
     """Write ``streams`` into a new bag at ``path``, interleaved in (stamp, topic) order."""
     stamps = np.concatenate([np.asarray(s[2], dtype=np.int64) for s in streams])
     topic_index = np.concatenate([np.full(len(s[2]), i) for i, s in enumerate(streams)])
-    order = np.lexsort((topic_index, stamps)).tolist()
+    order = np.lexsort((topic_index, stamps))
     with Rosbag2Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         connections = [writer.add_connection(topic, msgtype, typestore=TYPESTORE,
                                              offered_qos_profiles=offered_qos_of(topic))
                        for topic, msgtype, _, _ in streams]
-        conn_of = [connections[i] for i in topic_index.tolist()]
         data_of = [data for stream in streams for data in stream[3]]
-        log_of = stamps.tolist()
-        writer.write_many((conn_of[k], log_of[k], data_of[k]) for k in order)
+        writer.write_many(connections, topic_index[order], stamps[order],
+                          [data_of[k] for k in order.tolist()])
 
 
 def write_flight_bag(path: str | os.PathLike[str], record: FlightRecord, *,
