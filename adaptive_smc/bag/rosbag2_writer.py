@@ -22,7 +22,6 @@ import struct
 from collections import defaultdict
 from collections.abc import Mapping
 from io import BytesIO
-from itertools import chain
 from typing import ClassVar
 
 import numpy as np
@@ -140,9 +139,7 @@ class Rosbag2McapWriter(McapWriter):
         headers["length"] = record_bytes - RECORD_PREFIX
         headers["channel"] = channels
         headers["log_time"] = headers["publish_time"] = timestamps
-        view, size = memoryview(headers.tobytes()), MESSAGE_HEADER.itemsize
-        chunk.bio.write(b"".join(chain.from_iterable(
-            (view[k * size:(k + 1) * size], d) for k, d in enumerate(data))))
+        chunk.bio.write(_interleave(headers, data))
         first, last = int(timestamps.min()), int(timestamps.max())
         self.message_start_time = min(first, self.message_start_time)
         self.message_end_time = max(last, self.message_end_time)
@@ -153,6 +150,15 @@ class Rosbag2McapWriter(McapWriter):
             mine = channels == cid
             chunk.msgs[cid].extend(zip(timestamps[mine].tolist(), offsets[mine].tolist()))
             self.channel_stats[cid] += int(mine.sum())
+
+
+def _interleave(headers: np.ndarray, data: list[bytes]) -> bytes:
+    """``headers[0] data[0] headers[1] data[1] …`` as one byte string."""
+    size, packed = MESSAGE_HEADER.itemsize, headers.tobytes()
+    parts: list[bytes] = [b""] * (2 * len(data))
+    parts[0::2] = [packed[k:k + size] for k in range(0, len(packed), size)]
+    parts[1::2] = data
+    return b"".join(parts)
 
 
 class Rosbag2Writer(Writer):
