@@ -14,6 +14,7 @@ import math
 import os
 import threading
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import replace
@@ -734,7 +735,16 @@ def test_plant_node_in_mavlink_mode_reports_the_standing_vehicle_then_flies_when
             "-p", "mavlink.ground_wait_s:=0.3", "-p", "mavlink.offboard_stream_s:=0.5",
             params_file=CASE3)
         gcs.wait("HEARTBEAT", 0.0, timeout_s=60.0)
-        standing = odom.wait_for(20, timeout_s=30.0)
+        try:
+            standing = odom.wait_for(20, timeout_s=30.0)
+        except AssertionError as exc:  # the open CI-only failure: leave evidence in the log
+            plant_diag = [diagnostic_values(status) for status in (
+                diagnostic_status(m, "plant") for m in diagnostics) if status is not None]
+            warnings.warn(f"held plant, no odometry: {exc}; odom received {len(odom)}, "
+                          f"diagnostics {len(diagnostics)}, last plant status "
+                          f"{plant_diag[-1] if plant_diag else None}; {plant.describe()}",
+                          stacklevel=1)
+            raise
         for msg in standing:
             p, v = msg.pose.pose.position, msg.twist.twist.linear
             assert (p.x, p.y, p.z, v.x, v.y, v.z) == (0.0, 0.0, start_z, 0.0, 0.0, 0.0)
