@@ -308,6 +308,14 @@ class TopicLog:
     topic: str
     items: list[Received] = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
+    subscription: Any = None
+    """The rclpy subscription (set by :meth:`RosClient.subscribe`)."""
+
+    def wait_matched(self, timeout_s: float = START_TIMEOUT_S) -> None:
+        """Wait until a publisher is *matched* to the subscription (DDS endpoint discovery
+        done both ways — the graph can show a node before its writer reaches our reader)."""
+        wait_until(lambda: self.subscription.get_publisher_count() > 0, timeout_s,
+                   f"a publisher matched to our {self.topic} subscription")
 
     def add(self, msg: Any) -> None:
         """Subscription callback."""
@@ -406,7 +414,7 @@ class RosClient:
     def subscribe(self, msg_type: type, topic: str, qos: Any = 10) -> TopicLog:
         """Log every message on ``topic`` (``qos``: depth or a QoSProfile)."""
         log = TopicLog(topic)
-        self.node.create_subscription(msg_type, topic, log.add, qos)
+        log.subscription = self.node.create_subscription(msg_type, topic, log.add, qos)
         return log
 
     def publisher(self, msg_type: type, topic: str, qos: Any = 10) -> Any:

@@ -40,6 +40,15 @@ def _pose(t_ns: int, t0_ns: int) -> PoseStamped:
     return msg
 
 
+def _last_status(diagnostics) -> dict | None:
+    """The node's last /diagnostics values (None before its first report)."""
+    for msg in reversed(diagnostics.messages()):
+        status = diagnostic_status(msg, "mocap_odometry")
+        if status is not None:
+            return diagnostic_values(status)
+    return None
+
+
 def test_pose_stream_becomes_odometry_with_the_estimated_twist(node_launcher, ros_client):
     odom = ros_client.subscribe(Odometry, "odom", sensor_qos())
     diagnostics = ros_client.subscribe(DiagnosticArray, "/diagnostics")
@@ -47,7 +56,8 @@ def test_pose_stream_becomes_odometry_with_the_estimated_twist(node_launcher, ro
     node = node_launcher.start("mocap_odometry", params_file=None)
     node.wait_for_output("mocap_odometry:")
     wait_until(lambda: pub.get_subscription_count() > 0, 20.0, "the node's subscription")
-    time.sleep(0.5)
+    odom.wait_matched(20.0)  # and its odom writer ours (the fourth clean-clone CI run lost
+    time.sleep(0.5)          # more than 50 of the 300 samples: the count was not reported)
     t0 = time.time_ns()
     sent = []
     for k in range(300):  # 3 s at 100 Hz, stamped now (fresh)
@@ -64,7 +74,12 @@ def test_pose_stream_becomes_odometry_with_the_estimated_twist(node_launcher, ro
     pub.publish(_pose(sent[-1] - 50_000_000, t0))      # before the last one: out of order
     time.sleep(0.3)
     pub.publish(_pose(sent[-1] + 2_000_000, t0))       # later, but 0.3 s old on arrival: stale
-    received = odom.wait_for(250, timeout_s=20.0)
+    try:
+        received = odom.wait_for(250, timeout_s=20.0)
+    except AssertionError as exc:
+        raise AssertionError(f"{exc}: {len(odom)} odometry messages for 300 poses; last "
+                             f"node status {_last_status(diagnostics)}\n{node.describe()}") \
+            from None
     last = received[-1]
     assert stamp_ns(last.header.stamp) in sent  # one odometry per pose, same stamp
     assert (last.header.frame_id, last.child_frame_id) == ("world", "base_link")
@@ -77,13 +92,8 @@ def test_pose_stream_becomes_odometry_with_the_estimated_twist(node_launcher, ro
     np.testing.assert_allclose([w.x, w.y, w.z], [0, 0, YAW_RATE], atol=0.02)
 
     def counted() -> dict | None:
-        for msg in reversed(diagnostics.messages()):
-            status = diagnostic_status(msg, "mocap_odometry")
-            if status is not None:
-                values = diagnostic_values(status)
-                if int(values["stale"]) >= 1:
-                    return values
-        return None
+        values = _last_status(diagnostics)
+        return values if values is not None and int(values["stale"]) >= 1 else None
     wait_until(lambda: counted() is not None, 10.0, "the refusals in /diagnostics")
     values = counted()
     assert (values["non_finite"], values["out_of_order"], values["stale"]) == ("1", "1", "1")

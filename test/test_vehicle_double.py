@@ -736,6 +736,7 @@ def test_plant_node_in_mavlink_mode_reports_the_standing_vehicle_then_flies_when
             params_file=CASE3)
         gcs.wait("HEARTBEAT", 0.0, timeout_s=60.0)
         try:
+            odom.wait_matched(30.0)
             standing = odom.wait_for(20, timeout_s=30.0)
         except AssertionError as exc:  # the open CI-only failure: leave evidence in the log
             plant_diag = [diagnostic_values(status) for status in (
