@@ -162,3 +162,21 @@ def test_frames_json_enu_flu_quaternions(case: dict) -> None:
     back = np.degrees(quat_to_euler_zyx(np.array(case["enu_flu_quat_wxyz"])))
     np.testing.assert_allclose(angle_diff(np.radians(back), np.radians(case["enu_flu_rpy_deg"])),
                                0.0, atol=1e-9)
+
+
+def test_load_kernels_leaves_nothing_to_compile_at_first_use() -> None:
+    """The node runner calls rotations.load_kernels() before spinning: afterwards every kernel
+    of the module has its compiled signature, so no message waits for numba (the fourth and
+    fifth clean-clone CI runs lost ≈ 50 mocap poses while the node loaded them at its first)."""
+    import subprocess
+    import sys
+
+    probe = ("from adaptive_smc.core import rotations as r\n"
+             "r.load_kernels()\n"
+             "names = ['_quat_multiply_rows', '_quat_to_matrix_rows', '_quat_to_euler_rows',\n"
+             "         '_euler_to_quat_rows', '_rotvec_to_quat_rows', 'euler_from_quaternion',\n"
+             "         'quaternion_from_euler', 'euler_rates_from_body_rates']\n"
+             "print([n for n in names if not getattr(r, n).signatures])\n")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          timeout=300, check=True)
+    assert done.stdout.strip() == "[]", done.stdout + done.stderr

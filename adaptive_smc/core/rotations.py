@@ -171,6 +171,21 @@ def euler_zyx_to_quat(euler: np.ndarray) -> np.ndarray:
     return out
 
 
+def load_kernels() -> None:
+    """Compile (or load from the cache) every kernel of this module now, for a process that
+    will call them from a real-time loop: loading takes tenths of a second, which a node's
+    first message must not wait for (the node runner calls this before spinning)."""
+    q, v = np.array([[1.0, 0.0, 0.0, 0.0]]), np.zeros((1, 3))
+    quat_multiply(q, q)
+    quat_to_matrix(q)
+    quat_to_euler_zyx(q)
+    euler_zyx_to_quat(v)
+    small_rotation_quat(v)
+    euler_from_quaternion(1.0, 0.0, 0.0, 0.0)
+    quaternion_from_euler(0.0, 0.0, 0.0)
+    euler_rates_from_body_rates(0.0, 0.0, 0.0, 0.0, 0.0)
+
+
 def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
     """Angle wrapped to [−π, π)."""
     return (a + np.pi) % (2.0 * np.pi) - np.pi

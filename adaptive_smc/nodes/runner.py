@@ -20,6 +20,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from ..core.rotations import load_kernels
 from ..params.schema import ParameterError
 
 EXIT_BAD_PARAMETER = 2
@@ -34,6 +35,7 @@ def run(make_node: Callable[[], Node], name: str, argv: Sequence[str] | None = N
                signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
+        load_kernels()  # the rotations' kernels, before the first message needs them
         try:
             node = make_node()
         except ParameterError as exc:
