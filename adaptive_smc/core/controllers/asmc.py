@@ -340,7 +340,7 @@ def guard_inputs(x: np.ndarray, r: np.ndarray) -> bool:
     level, at its reference position; an invalid reference is replaced by "hold the current
     position, heading 0". Such vehicles do not adapt and are flagged ``guarded``.
     """
-    x_ok, r_ok = _within_bound(x), _within_bound(r)
+    x_ok, r_ok = within_bound(x), within_bound(r)
     if not r_ok:
         for i in range(r.shape[0]):
             r[i] = x[i] if x_ok and i < 3 else 0.0
@@ -352,12 +352,13 @@ def guard_inputs(x: np.ndarray, r: np.ndarray) -> bool:
 
 
 @kernel
-def _within_bound(values: np.ndarray) -> bool:
-    """Every value finite and within ±INPUT_BOUND (``abs(v) <= bound`` is False for NaN)."""
-    ok = True
-    for v in values:
-        ok = ok and abs(v) <= INPUT_BOUND
-    return ok
+def within_bound(values) -> bool:
+    """Every value (an array or a homogeneous tuple) finite and within ±INPUT_BOUND
+    (``abs(v) <= bound`` is False for NaN)."""
+    for v in values:  # noqa: SIM110 (numba compiles no generator expressions)
+        if not abs(v) <= INPUT_BOUND:
+            return False
+    return True
 
 
 @kernel

@@ -66,7 +66,7 @@ import numpy as np
 from ..jit import kernel
 from ..rotations import quaternion_product
 from ..vehicle import VehicleParams
-from .asmc import INPUT_BOUND
+from .asmc import INPUT_BOUND, within_bound
 
 INTEGRATOR_FADE_RATE_RADPS = math.radians(400.0)
 """Rate error at which the integration gain has faded to zero (PX4 rate_control.cpp) [rad/s]."""
@@ -151,15 +151,6 @@ def gain_rows(params: list[AttitudeRateParams], vehicles: list[VehicleParams]) -
 
 
 # --- compiled law, one vehicle (tuples in, state rows updated in place) --------------------
-
-@kernel
-def within_bound(values: tuple) -> bool:
-    """True when every component is finite and within ±INPUT_BOUND (False for NaN)."""
-    for v in values:  # noqa: SIM110 (numba compiles no generator expressions)
-        if not abs(v) <= INPUT_BOUND:
-            return False
-    return True
-
 
 @kernel
 def quat_multiply(p: tuple, q: tuple) -> tuple[float, float, float, float]:

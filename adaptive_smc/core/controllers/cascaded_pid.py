@@ -65,13 +65,12 @@ import numpy as np
 from ..jit import kernel
 from ..rotations import quaternion_from_euler
 from ..vehicle import GRAVITY_MPS2, VehicleParams, rotor_thrust_components
-from .asmc import INPUT_BOUND
+from .asmc import INPUT_BOUND, within_bound
 from .attitude_rate import (
     AttitudeRateController,
     AttitudeRateParams,
     attitude_rate_step,
     float_array,
-    within_bound,
 )
 from .interface import ControlOutput, ReferenceSample, VehicleState
 from .thrust_vector import specific_thrust, thrust_and_attitude
