@@ -31,8 +31,8 @@ def test_scene_node_publishes_markers_and_the_latched_static_scene(node_launcher
                and ref_pub.get_subscription_count() > 0, 20.0, "the node's subscriptions")
     time.sleep(0.5)
     t0 = time.time_ns()
-    for k in range(100):  # 1 s at 100 Hz, rising
-        stamp = t0 + k * 10_000_000
+    for k in range(100):  # 2 s at 50 Hz, rising: longer than the static scene's 1-s re-send,
+        stamp = t0 + k * 20_000_000  # so a re-send after the first reference has the path
         odom, ref = Odometry(), PoseStamped()
         for msg in (odom, ref):
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
@@ -42,7 +42,7 @@ def test_scene_node_publishes_markers_and_the_latched_static_scene(node_launcher
         ref.pose.position.z = 0.5 + 0.001 * k
         odom_pub.publish(odom)
         ref_pub.publish(ref)
-        time.sleep(0.01)
+        time.sleep(0.02)
     received = markers.wait_for(8, timeout_s=10.0)  # 10 Hz of odometry stamps
     vehicle = received[-1].markers[0]
     assert vehicle.ns == "vehicle" and 0.5 < vehicle.pose.position.z < 0.6
