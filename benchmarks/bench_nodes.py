@@ -6,7 +6,8 @@
     stamp) arrives. Against a bare echo node (``echo_node.py``: the same runner and executor,
     no control law) and against the controller (case 3: adaptive, N = 40), alternately in
     ``--rounds`` rounds (a fresh process each) so a change of the machine's load hits both.
-    Prints p50/p99 latency [ms], the controller/echo ratios (targets: p50 ≤ 1.5×, p99 ≤ 2×),
+    Prints p50/p99 latency [ms], the controller/echo ratios (targets: p50 ≤ 1.3× (issue 10),
+    p99 ≤ 2×; six rounds by default: a round's p50 moves by ±0.1 ms with the machine),
     dropped samples (sent − answered) and the controller's own refusal counters.
 (ii) The plant holding real time: ``physics_rate_hz 1000``, ``sensor.rate_hz 200``, wall clock,
     flown by the controller, for ``--plant-s``. Prints the ``late_tick_fraction`` of its
@@ -49,7 +50,7 @@ from ros_harness import (  # noqa: E402
     wait_until,
 )
 
-P50_TARGET = 1.5
+P50_TARGET = 1.3
 P99_TARGET = 2.0
 WARMUP_TIMEOUT_S = 60.0
 SETTLE_S = 0.5
@@ -261,9 +262,10 @@ def plant_benchmark(launcher: NodeLauncher, client: RosClient, duration_s: float
 def main() -> int:
     """Run both benchmarks; print the numbers."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--latency-s", type=float, default=10.0, help="burst per node [s]")
+    parser.add_argument("--latency-s", type=float, default=24.0,
+                        help="bursts per node, summed over the rounds [s]")
     parser.add_argument("--rate-hz", type=float, default=500.0, help="odometry rate [Hz]")
-    parser.add_argument("--rounds", type=int, default=2,
+    parser.add_argument("--rounds", type=int, default=6,
                         help="alternating echo/controller rounds (the burst is split)")
     parser.add_argument("--plant-s", type=float, default=20.0, help="plant run [s]")
     args = parser.parse_args()

@@ -25,7 +25,7 @@ from adaptive_smc.bag import (
 )
 from adaptive_smc.bag.cdr import FixedLayout
 from adaptive_smc.bag.diagnostics import serialize_diagnostic
-from adaptive_smc.bag.rosbag2_writer import Rosbag2Writer
+from adaptive_smc.bag.rosbag2_writer import Rosbag2Writer, with_ros_distro
 from adaptive_smc.bag.topics import (
     DIAGNOSTICS_MSGTYPE,
     DIAGNOSTICS_TOPIC,
@@ -211,10 +211,12 @@ def test_round_trip_full_record_and_storage_file_path(tmp_path: Path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b"]  # no .partial left
 
 
-def test_fast_message_writes_give_the_bytes_rosbags_writes(tmp_path: Path, monkeypatch):
-    """Rosbag2Writer.write_many and its vectorised MCAP records are a speed-up only: the same
-    flight written through rosbags' own per-message path gives identical files (a long
-    record, so that chunks are closed mid-bag too)."""
+def test_fast_writes_give_the_bytes_rosbags_writes(tmp_path: Path, monkeypatch):
+    """Rosbag2Writer.write_many, its vectorised MCAP records and its metadata text without
+    ruamel are a speed-up only: the same flight written through rosbags' own per-message path,
+    rosbags' own add_connection and close (ruamel's YAML; then the distribution replaced, as
+    rosbag2 writes it) gives identical files (a long record, so that chunks are closed
+    mid-bag too)."""
     record = full_record(n=3000)
     fast = write_flight_bag(tmp_path / "fast", record)
 
@@ -222,7 +224,13 @@ def test_fast_message_writes_give_the_bytes_rosbags_writes(tmp_path: Path, monke
         for k, timestamp in enumerate(timestamps.tolist()):
             Writer.write(self, connections[which[k]], timestamp, data[k])
 
+    def rosbags_close(self):
+        Writer.close(self)
+        self.metapath.write_text(with_ros_distro(self.metapath.read_text()))
+
     monkeypatch.setattr(Rosbag2Writer, "write_many", one_by_one)
+    monkeypatch.setattr(Rosbag2Writer, "add_connection", Writer.add_connection)
+    monkeypatch.setattr(Rosbag2Writer, "close", rosbags_close)
     slow = write_flight_bag(tmp_path / "slow", record)
     assert (fast / "fast.mcap").stat().st_size > 2**20  # more than one chunk
     # the file's name is in its rosbag2 metadata record (same length: no offset moves)

@@ -7,6 +7,11 @@ bags (Jazzy message definitions, type hashes, rosbag2 version 9), so :class:`Ros
 writes ``ros_distro: jazzy`` in both places; everything else is rosbags' output unchanged.
 Offered QoS profiles are the caller's, per connection (``add_connection``).
 
+Metadata text: rosbags renders it with ruamel.yaml, ≈ 70 ms of Python a flight bag. For an
+uncompressed bag :class:`Rosbag2Writer` renders the same trees with
+:mod:`~adaptive_smc.bag.metadata_yaml` (the same characters; ruamel stays the fallback for a
+tree that module does not handle) in ``add_connection`` and ``close``.
+
 Speed: rosbags spends ≈ 5 µs of Python per message (a ``BytesIO`` and five integer writes per
 record, a list search for the connection), 0.4 s for a flight bag's 73 000 messages — most of
 the experiment's end-to-end time. :meth:`Rosbag2Writer.write_many` takes a whole time-ordered
@@ -20,12 +25,17 @@ from __future__ import annotations
 
 import struct
 from collections import defaultdict
-from collections.abc import Mapping
-from io import BytesIO
+from collections.abc import Mapping, Sequence
+from io import BytesIO, StringIO
 from typing import ClassVar
 
 import numpy as np
-from rosbags.interfaces import Connection
+from rosbags.interfaces import (
+    Connection,
+    ConnectionExtRosbag2,
+    MessageDefinition,
+    MessageDefinitionFormat,
+)
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionMode
 from rosbags.rosbag2.errors import WriterError
@@ -36,6 +46,8 @@ from rosbags.rosbag2.metadata import (
     QosLiveliness,
     QosReliability,
     QosTime,
+    dump_qos_v8,
+    dump_qos_v9,
 )
 from rosbags.rosbag2.storage_mcap import (
     McapWriter,
@@ -45,6 +57,10 @@ from rosbags.rosbag2.storage_mcap import (
     write_uint32,
     write_uint64,
 )
+from rosbags.typesys.store import Typestore
+from ruamel.yaml import YAML
+
+from . import metadata_yaml
 
 ROS_DISTRO = "jazzy"
 INFINITE = QosTime(sec=9223372036, nsec=854775807)
@@ -189,11 +205,102 @@ class Rosbag2Writer(Writer):
         self.min_timestamp = min(int(timestamps.min()), self.min_timestamp)
         self.max_timestamp = max(int(timestamps.max()), self.max_timestamp)
 
+    def add_connection(self, topic: str, msgtype: str, *, typestore: Typestore | None = None,
+                       msgdef: str | None = None, rihs01: str | None = None,
+                       serialization_format: str = "cdr",
+                       offered_qos_profiles: Sequence[Qos] = ()) -> Connection:
+        """rosbags' ``add_connection`` (same checks, same Connection, same channel record),
+        the QoS list rendered by :func:`_yaml_text`."""
+        if self.compression_mode != CompressionMode.NONE or self.version < 9:
+            return super().add_connection(
+                topic, msgtype, typestore=typestore, msgdef=msgdef, rihs01=rihs01,
+                serialization_format=serialization_format,
+                offered_qos_profiles=offered_qos_profiles)
+        if not self.storage:
+            raise WriterError("Bag was not opened.")
+        if msgdef is None or rihs01 is None:
+            if typestore is None:
+                raise WriterError("Cannot determine message definition. "
+                                  "Use either the typestore or msgdef+rihs01 arguments.")
+            msgdef, _ = typestore.generate_msgdef(msgtype, ros_version=2)
+            rihs01 = typestore.hash_rihs01(msgtype)
+        idl = msgdef.startswith("=" * 80 + "\nIDL: ")
+        connection = Connection(
+            id=len(self.connections) + 1, topic=topic, msgtype=msgtype,
+            msgdef=MessageDefinition(MessageDefinitionFormat.IDL if idl
+                                     else MessageDefinitionFormat.MSG, msgdef),
+            digest=rihs01, msgcount=0,
+            ext=ConnectionExtRosbag2(serialization_format=serialization_format,
+                                     offered_qos_profiles=list(offered_qos_profiles)),
+            owner=self)
+        if any(c.topic == topic and c.msgtype == msgtype and c.ext == connection.ext
+               for c in self.connections):
+            raise WriterError(f"Connection can only be added once: {connection!r}.")
+        if msgtype not in self.added_types:
+            self.storage.add_msgtype(connection)
+            self.added_types.add(msgtype)
+        self.storage.add_connection(
+            connection, _yaml_text(dump_qos_v9(list(offered_qos_profiles))).strip())
+        self.connections.append(connection)
+        self.counts[connection.id] = 0
+        return connection
+
     def close(self) -> None:
-        super().close()
+        """Close the storage with the rosbag2 metadata record and write ``metadata.yaml``
+        (what rosbags' ``close`` writes, with :data:`ROS_DISTRO`)."""
+        if self.compression_mode != CompressionMode.NONE:
+            super().close()
+            tmp = self.metapath.with_suffix(".yaml.tmp")
+            tmp.write_text(with_ros_distro(self.metapath.read_text("utf8")), "utf8")
+            tmp.replace(self.metapath)
+            return
+        if not self.storage:
+            raise WriterError("Bag was not opened.")
+        name = self.storage.path.name
+        start = self.min_timestamp
+        duration = max(0, self.max_timestamp - start)
+        count = sum(self.counts.values())
+        dump_qos = dump_qos_v9 if self.version >= 9 else dump_qos_v8
+        information = {
+            "version": self.version,
+            "storage_identifier": self.storage_plugin.name.lower(),
+            "relative_file_paths": [name],
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": count,
+            "topics_with_message_count": [
+                {"topic_metadata": {
+                    "name": c.topic, "type": c.msgtype,
+                    "serialization_format": c.ext.serialization_format,
+                    "offered_qos_profiles": dump_qos(c.ext.offered_qos_profiles),
+                    "type_description_hash": c.digest},
+                 "message_count": self.counts[c.id]}
+                for c in self.connections if isinstance(c.ext, ConnectionExtRosbag2)],
+            "compression_format": "",
+            "compression_mode": "",
+            "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": duration}, "message_count": count}],
+            "custom_data": self.custom_data or None,
+            "ros_distro": ROS_DISTRO,
+        }
+        self.storage.close(self.version, _yaml_text(information).strip())
+        self.storage = None
         tmp = self.metapath.with_suffix(".yaml.tmp")
-        tmp.write_text(with_ros_distro(self.metapath.read_text("utf8")), "utf8")
+        tmp.write_text(_yaml_text({"rosbag2_bagfile_information": information}), "utf8")
         tmp.replace(self.metapath)
+
+
+def _yaml_text(tree: object) -> str:
+    """``tree`` as rosbags writes it (ruamel, safe, block style): :func:`metadata_yaml.dump`,
+    or ruamel itself for a tree that function does not render."""
+    try:
+        return metadata_yaml.dump(tree)
+    except metadata_yaml.UnsupportedTreeError:
+        yaml = YAML(typ="safe")
+        yaml.default_flow_style = False
+        stream = StringIO()
+        yaml.dump(tree, stream)
+        return stream.getvalue()
 
 
 def offered_qos(*, reliable: bool = True, transient_local: bool = False,

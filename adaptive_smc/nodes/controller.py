@@ -72,7 +72,8 @@ from ..params.nodes import CONTROLLER_SCHEMA, ControllerNodeParams
 from ..params.schema import ParameterError, ParamSpec
 from .conversions import (
     accel_msg,
-    odometry_is_finite,
+    numbers_are_finite,
+    odometry_numbers,
     pose_msg,
     quaternion_msg,
     stamp_ns,
@@ -211,6 +212,10 @@ class ControllerNode(Node):
         self._pub_state = self.create_publisher(DiagnosticStatus, "controller/state", 10)
         self._pub_position = (self.create_publisher(PoseStamped, "cmd/position", 10)
                               if self._output == "position_setpoint" else None)
+        # One message per topic, refilled under the lock each step (conversions' docstring).
+        self._msg_wrench, self._msg_attitude = WrenchStamped(), QuaternionStamped()
+        self._msg_reference, self._msg_position = PoseStamped(), PoseStamped()
+        self._msg_estimate, self._msg_surface = AccelStamped(), TwistStamped()
         # Sensor-data QoS (best effort), but a deeper queue than its 5: a stall of the
         # executor must not drop samples at 500 Hz.
         odom_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
@@ -301,7 +306,8 @@ class ControllerNode(Node):
         stamp = stamp_ns(msg.header.stamp)
         now = self.get_clock().now().nanoseconds
         with self._lock:
-            refused, reset = self._gate.check(stamp, now, odometry_is_finite(msg))
+            numbers = odometry_numbers(msg)
+            refused, reset = self._gate.check(stamp, now, numbers_are_finite(numbers))
             if reset:
                 self.get_logger().warning("odometry clock jumped back: new flight, new time base")
                 self._t0_ns = None
@@ -312,9 +318,8 @@ class ControllerNode(Node):
             if self._failsafe_since_ns is not None:
                 self.get_logger().info("fresh odometry: leaving failsafe")
                 self._failsafe_since_ns = None
-            state = state_from_odometry(msg)
-            o = msg.pose.pose.orientation
-            yaw = euler_from_quaternion(o.w, o.x, o.y, o.z)[2]
+            state = state_from_odometry(numbers)
+            yaw = euler_from_quaternion(*numbers[3:7])[2]
             self._last_pose = (state.position_m[0].copy(), yaw)
             self._settle.add(stamp * 1e-9, state.position_m[0])
             if not self._engaged:
@@ -345,17 +350,21 @@ class ControllerNode(Node):
         if not np.all(np.isfinite(numbers)):  # the core guarantees this; never trust blindly
             self._publish_failsafe(stamp)
             return
-        self._pub_wrench.publish(wrench_msg(stamp, out.thrust_n[0], out.torque_nm[0]))
-        self._pub_attitude.publish(quaternion_msg(stamp, out.attitude_reference_wxyz[0]))
+        self._pub_wrench.publish(wrench_msg(stamp, out.thrust_n[0], out.torque_nm[0],
+                                            self._msg_wrench))
+        self._pub_attitude.publish(quaternion_msg(stamp, out.attitude_reference_wxyz[0],
+                                                  self._msg_attitude))
         self._pub_reference.publish(pose_msg(stamp, reference.position_m[0],
-                                             out.attitude_reference_wxyz[0]))
-        self._pub_estimate.publish(accel_msg(stamp, out.disturbance_estimate[0]))
-        self._pub_surface.publish(twist_msg(stamp, out.sliding_surface[0]))
+                                             out.attitude_reference_wxyz[0],
+                                             self._msg_reference))
+        self._pub_estimate.publish(accel_msg(stamp, out.disturbance_estimate[0],
+                                             self._msg_estimate))
+        self._pub_surface.publish(twist_msg(stamp, out.sliding_surface[0], self._msg_surface))
 
     def _publish_position(self, stamp: int, reference: ReferenceSample) -> None:
         """``output: position_setpoint``: the reference for the autopilot's position loop."""
         q = quaternion_from_euler(0.0, 0.0, float(reference.yaw_rad[0]))
-        pose = pose_msg(stamp, reference.position_m[0], q)
+        pose = pose_msg(stamp, reference.position_m[0], q, self._msg_position)
         self._pub_position.publish(pose)
         self._pub_reference.publish(pose)
         self._counts["accepted"] += 1
@@ -366,9 +375,11 @@ class ControllerNode(Node):
             self._publish_position(stamp, reference)
             return
         level = quaternion_from_euler(0.0, 0.0, self._last_yaw)
-        self._pub_wrench.publish(wrench_msg(stamp, IDLE_THRUST_N, (0.0, 0.0, 0.0)))
-        self._pub_attitude.publish(quaternion_msg(stamp, level))
-        self._pub_reference.publish(pose_msg(stamp, reference.position_m[0], level))
+        self._pub_wrench.publish(wrench_msg(stamp, IDLE_THRUST_N, (0.0, 0.0, 0.0),
+                                            self._msg_wrench))
+        self._pub_attitude.publish(quaternion_msg(stamp, level, self._msg_attitude))
+        self._pub_reference.publish(pose_msg(stamp, reference.position_m[0], level,
+                                             self._msg_reference))
 
     def _request_disarm(self) -> None:
         """After the touchdown: ask for the disarm, again every :data:`DISARM_RETRY_S` while
@@ -424,8 +435,8 @@ class ControllerNode(Node):
         ramp = min(1.0, max(0.0, (stamp - since) * 1e-9 / self._ramp_s))
         thrust = vehicle.mass_kg * GRAVITY_MPS2 * (1.0 - self._drop * ramp)
         level = quaternion_from_euler(0.0, 0.0, self._last_yaw)
-        self._pub_wrench.publish(wrench_msg(stamp, thrust, (0.0, 0.0, 0.0)))
-        self._pub_attitude.publish(quaternion_msg(stamp, level))
+        self._pub_wrench.publish(wrench_msg(stamp, thrust, (0.0, 0.0, 0.0), self._msg_wrench))
+        self._pub_attitude.publish(quaternion_msg(stamp, level, self._msg_attitude))
         self._counts["failsafe_commands"] += 1
 
     def _watchdog(self) -> None:

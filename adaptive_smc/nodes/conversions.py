@@ -1,9 +1,14 @@
 """ROS message ↔ core conversions (ENU/FLU on both sides; see docs/interfaces.md).
 
-Only construction and reading of messages lives here; no control or physics.
+Only construction and reading of messages lives here; no control or physics. The builders
+take an optional ``into`` message to refill instead of building a new one: rclpy serialises a
+message when it is published, so a node may reuse one object per publisher (the controller
+does, on its latency path: building a stamped message costs several µs of Python).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -18,7 +23,7 @@ from nav_msgs.msg import Odometry
 
 from ..core.controllers.interface import VehicleState
 from ..core.plant.sensors import Odometry as OdometrySample
-from ..core.rotations import quat_to_matrix
+from ..core.rotations import rotation_matrix
 from ..mavlink.bridge.mocap import MocapSample
 
 WORLD_FRAME = "world"
@@ -36,11 +41,13 @@ def time_msg(ns: int) -> Time:
 
 
 def _set_vec(target, values) -> None:
-    target.x, target.y, target.z = (float(v) for v in values)
+    x, y, z = values
+    target.x, target.y, target.z = float(x), float(y), float(z)
 
 
 def _set_quat(target, wxyz) -> None:
-    target.w, target.x, target.y, target.z = (float(v) for v in wxyz)
+    w, x, y, z = wxyz
+    target.w, target.x, target.y, target.z = float(w), float(x), float(y), float(z)
 
 
 def odometry_msg(ns: int, sample: OdometrySample, index: int = 0) -> Odometry:
@@ -56,21 +63,38 @@ def odometry_msg(ns: int, sample: OdometrySample, index: int = 0) -> Odometry:
     return msg
 
 
-def state_from_odometry(msg: Odometry) -> VehicleState:
-    """VehicleState (B = 1) from nav_msgs/Odometry: the body-frame twist is rotated to world."""
+def odometry_numbers(msg: Odometry) -> tuple[float, ...]:
+    """The 13 numbers a controller reads from nav_msgs/Odometry, read once: position (world)
+    [m], orientation w, x, y, z (world ← base_link), linear velocity (base_link) [m/s],
+    angular velocity (base_link) [rad/s]."""
     p, o = msg.pose.pose.position, msg.pose.pose.orientation
     v, w = msg.twist.twist.linear, msg.twist.twist.angular
-    q = np.array([[o.w, o.x, o.y, o.z]])
-    norm = np.linalg.norm(q)
-    q = q / norm if norm > 0 else q
-    velocity_world = quat_to_matrix(q)[0] @ np.array([v.x, v.y, v.z])
-    return VehicleState(np.array([[p.x, p.y, p.z]]), velocity_world[None], q,
-                        np.array([[w.x, w.y, w.z]]))
+    return (p.x, p.y, p.z, o.w, o.x, o.y, o.z, v.x, v.y, v.z, w.x, w.y, w.z)
 
 
-def wrench_msg(ns: int, thrust_n: float, torque_nm) -> WrenchStamped:
+def numbers_are_finite(numbers: tuple[float, ...]) -> bool:
+    """Every number is finite (no NaN, no ±inf)."""
+    return all(map(math.isfinite, numbers))
+
+
+def state_from_odometry(numbers: tuple[float, ...]) -> VehicleState:
+    """VehicleState (B = 1) from :func:`odometry_numbers`: the quaternion normalised (a zero
+    one kept), the body-frame velocity rotated to world."""
+    px, py, pz, qw, qx, qy, qz, vx, vy, vz, wx, wy, wz = numbers
+    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    if norm > 0.0:
+        qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
+    r = rotation_matrix(qw, qx, qy, qz)
+    velocity_world = (r[0] * vx + r[1] * vy + r[2] * vz, r[3] * vx + r[4] * vy + r[5] * vz,
+                      r[6] * vx + r[7] * vy + r[8] * vz)
+    return VehicleState(np.array([[px, py, pz]]), np.array([velocity_world]),
+                        np.array([[qw, qx, qy, qz]]), np.array([[wx, wy, wz]]))
+
+
+def wrench_msg(ns: int, thrust_n: float, torque_nm,
+               into: WrenchStamped | None = None) -> WrenchStamped:
     """cmd/wrench: force.z = collective thrust [N], torque = body moments [N·m], base_link."""
-    msg = WrenchStamped()
+    msg = WrenchStamped() if into is None else into
     msg.header.stamp = time_msg(ns)
     msg.header.frame_id = BODY_FRAME
     msg.wrench.force.z = float(thrust_n)
@@ -78,18 +102,18 @@ def wrench_msg(ns: int, thrust_n: float, torque_nm) -> WrenchStamped:
     return msg
 
 
-def quaternion_msg(ns: int, wxyz) -> QuaternionStamped:
+def quaternion_msg(ns: int, wxyz, into: QuaternionStamped | None = None) -> QuaternionStamped:
     """cmd/attitude: attitude reference world←base_link."""
-    msg = QuaternionStamped()
+    msg = QuaternionStamped() if into is None else into
     msg.header.stamp = time_msg(ns)
     msg.header.frame_id = WORLD_FRAME
     _set_quat(msg.quaternion, wxyz)
     return msg
 
 
-def pose_msg(ns: int, position_m, wxyz) -> PoseStamped:
+def pose_msg(ns: int, position_m, wxyz, into: PoseStamped | None = None) -> PoseStamped:
     """controller/reference: position and attitude reference in world."""
-    msg = PoseStamped()
+    msg = PoseStamped() if into is None else into
     msg.header.stamp = time_msg(ns)
     msg.header.frame_id = WORLD_FRAME
     _set_vec(msg.pose.position, position_m)
@@ -97,8 +121,8 @@ def pose_msg(ns: int, position_m, wxyz) -> PoseStamped:
     return msg
 
 
-def _six_vector_msg(cls, field: str, ns: int, six):
-    msg = cls()
+def _six_vector_msg(cls, field: str, ns: int, six, into=None):
+    msg = cls() if into is None else into
     msg.header.stamp = time_msg(ns)
     msg.header.frame_id = WORLD_FRAME
     body = getattr(msg, field)
@@ -107,14 +131,14 @@ def _six_vector_msg(cls, field: str, ns: int, six):
     return msg
 
 
-def accel_msg(ns: int, six) -> AccelStamped:
+def accel_msg(ns: int, six, into: AccelStamped | None = None) -> AccelStamped:
     """A 6-vector [x, y, z, φ, θ, ψ] as AccelStamped (linear m/s², angular rad/s²), world."""
-    return _six_vector_msg(AccelStamped, "accel", ns, six)
+    return _six_vector_msg(AccelStamped, "accel", ns, six, into)
 
 
-def twist_msg(ns: int, six) -> TwistStamped:
+def twist_msg(ns: int, six, into: TwistStamped | None = None) -> TwistStamped:
     """The sliding surface S (m/s, rad/s) as TwistStamped, world."""
-    return _six_vector_msg(TwistStamped, "twist", ns, six)
+    return _six_vector_msg(TwistStamped, "twist", ns, six, into)
 
 
 def mocap_sample(msg: Odometry) -> MocapSample:
@@ -124,11 +148,3 @@ def mocap_sample(msg: Odometry) -> MocapSample:
     return MocapSample(stamp_ns(msg.header.stamp), (p.x, p.y, p.z), (o.w, o.x, o.y, o.z),
                        (v.x, v.y, v.z), (w.x, w.y, w.z), tuple(msg.pose.covariance),
                        tuple(msg.twist.covariance))
-
-
-def odometry_is_finite(msg: Odometry) -> bool:
-    """Every number a controller reads from the message is finite."""
-    p, o = msg.pose.pose.position, msg.pose.pose.orientation
-    v, w = msg.twist.twist.linear, msg.twist.twist.angular
-    return bool(np.all(np.isfinite([p.x, p.y, p.z, o.w, o.x, o.y, o.z, v.x, v.y, v.z,
-                                    w.x, w.y, w.z])))
