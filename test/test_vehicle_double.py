@@ -706,10 +706,11 @@ def test_parameter_table_covers_every_field_and_checks_cross_fields() -> None:
 
 
 @pytest.mark.ros
-@pytest.mark.xfail(strict=False, reason="known, open: in clean-clone full CI runs (only there) "
-                   "the pytest client got no odometry from the held plant within 30 s (passes "
-                   "alone, twice here; the via-MAVLink flights of the same run get the plant's "
-                   "odometry in their recorder); cause not found yet")
+@pytest.mark.xfail(strict=False, reason="known, open: in full runs only (CI and local) the "
+                   "pytest client's odom subscription is never matched to the held plant's "
+                   "publisher within 30 s (DDS discovery; the plant runs and answers MAVLink). "
+                   "Passes alone, after 150 client contexts, and with 6 extra participants on "
+                   "the domain; cause not found")
 def test_plant_node_in_mavlink_mode_reports_the_standing_vehicle_then_flies_when_engaged(
         node_launcher, ros_client) -> None:
     """The plant node with command.source mavlink: while the double is not engaged the vehicle
@@ -740,7 +741,8 @@ def test_plant_node_in_mavlink_mode_reports_the_standing_vehicle_then_flies_when
             standing = odom.wait_for(20, timeout_s=30.0)
         except AssertionError as exc:  # the open CI-only failure: leave evidence in the log
             plant_diag = [diagnostic_values(status) for status in (
-                diagnostic_status(m, "plant") for m in diagnostics) if status is not None]
+                diagnostic_status(m, "plant") for m in diagnostics.messages())
+                if status is not None]
             warnings.warn(f"held plant, no odometry: {exc}; odom received {len(odom)}, "
                           f"diagnostics {len(diagnostics)}, last plant status "
                           f"{plant_diag[-1] if plant_diag else None}; {plant.describe()}",
