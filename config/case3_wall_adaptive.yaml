@@ -29,10 +29,13 @@ controller:
   ros__parameters:
     formulation: paper                        # paper | cascaded (docs/control-law.md)
     adaptive: true
-    rbf: {n_neurons: 40, input: velocity}    # the paper: 40 Gaussian neurons on the velocity
+    # the paper: 40 Gaussian neurons on the velocity; plus a bias neuron (an integral of S)
+    rbf: {n_neurons: 40, input: velocity, bias: true}
     adaptation:
       rate: [6.0, 6.0, 6.0, 10.0, 10.0, 2.0] # gamma per axis (x, y, z, roll, pitch, yaw)
-      sigma_modification: 0.05             # leak: keeps the weights bounded under noise
+      bias_rate: [0.0, 0.0, 6.0, 0.0, 0.0, 0.0]  # the bias neuron's gamma (z: mass, thrust)
+      leakage: e_modification              # leak -sigma |S| gamma w: bounded, no steady bias
+      sigma_modification: 0.25             # docs/control-law.md, "Adaptation law"
       weight_bound: [20.0, 20.0, 20.0, 100.0, 100.0, 50.0]
     reference:
       kind: periodic_dip                      # up-and-down z, dips into ground effect every 15 s

@@ -18,7 +18,11 @@ import pytest
 from adaptive_smc.core.aerodynamics.ground_effect import GroundEffectParams
 from adaptive_smc.core.aerodynamics.turbulence import TurbulenceParams
 from adaptive_smc.core.controllers.adaptation import AdaptationParams
-from adaptive_smc.core.controllers.asmc import AdaptiveSlidingModeController, ControllerParams
+from adaptive_smc.core.controllers.asmc import (
+    AdaptiveSlidingModeController,
+    ControllerParams,
+    RBFParams,
+)
 from adaptive_smc.core.controllers.interface import ReferenceSample, VehicleState
 from adaptive_smc.core.plant.sensors import SensorParams
 from adaptive_smc.core.plant.simulator import PlantParams
@@ -90,11 +94,13 @@ def _nominal_loop(params: ControllerParams, true_weights: np.ndarray, rows: list
 
 
 def _ideal(formulation: str, **overrides) -> ControllerParams:
-    """Paper's law exactly: no σ-modification, no projection, no dead zone, no x/y tilt loop."""
+    """Paper's law exactly: no leak, no projection, no dead zone, no bias neuron, no x/y tilt
+    loop."""
     adaptation = AdaptationParams(rate=(3.0, 3.0, 3.0, 3.0, 3.0, 3.0), sigma_modification=0.0,
                                   weight_bound=(1e9,) * 6, dead_zone=False)
     return replace(ControllerParams(formulation=formulation, adaptive=True,
-                                    adaptation=adaptation), **overrides)
+                                    adaptation=adaptation, rbf=RBFParams(bias=False)),
+                   **overrides)
 
 
 def _true_weights(n: int, rows: list[int], seed: int = 3) -> np.ndarray:
@@ -188,6 +194,26 @@ def test_lemma2_estimate_converges_to_constant_disturbance(formulation):
         assert err[:, :2].max() < 2e-3
 
 
+@pytest.mark.parametrize("formulation", ["paper", "cascaded"])
+def test_shipped_robust_law_leaves_no_steady_error_under_a_constant_disturbance(formulation):
+    """The adaptation-quality issue: the shipped law (e-modification, bias neuron, projection:
+    bounded) reaches the Lemma-2 setting's steady state with |e| < 1 mm on every axis it
+    controls, where the σ-modification (σ = 0.05, the law before) keeps a bias of > 10 mm."""
+    force = (0.3, -0.2, 1.0) if formulation == "cascaded" else (0.0, 0.0, 1.0)
+    plant = replace(QUIET, constant_force_world_n=force,
+                    constant_torque_body_nm=(0.01, -0.01, 0.005))
+    shipped = ControllerParams(adaptive=True)
+    sigma = replace(shipped, adaptation=replace(shipped.adaptation, leakage="sigma",
+                                                sigma_modification=0.05))
+    result = simulate_batch([_hover_flight(formulation, 1, plant, shipped, "shipped"),
+                             _hover_flight(formulation, 1, plant, sigma, "sigma")], 60.0)
+    axes = slice(0, 3) if formulation == "cascaded" else slice(2, 3)
+    steady = [np.abs(r.series["position_m"] - r.series["reference_position_m"])[-1000:, axes]
+              .mean(axis=0).max() for r in result.records]
+    assert steady[0] < 1e-3, steady
+    assert steady[1] > 1e-2, steady
+
+
 def test_without_adaptation_the_same_disturbance_leaves_a_steady_error():
     """Contrast for Lemma 2: the non-adaptive law keeps a steady z error under the same force."""
     plant = replace(QUIET, constant_force_world_n=(0.0, 0.0, 1.0))
@@ -206,6 +232,7 @@ def _long_noisy_run(formulation: str) -> tuple[np.ndarray, np.ndarray, float]:
     robust = ControllerParams(adaptive=True)
     plain = replace(robust, adaptation=replace(robust.adaptation, sigma_modification=0.0,
                                                weight_bound=(1e9,) * 6))
+    assert robust.adaptation.leakage == "e_modification" and robust.rbf.bias
     flights = [_hover_flight(formulation, 11, plant, robust, "robust"),
                _hover_flight(formulation, 11, plant, plain, "plain")]
     norms: list[float] = []
@@ -218,8 +245,9 @@ def _long_noisy_run(formulation: str) -> tuple[np.ndarray, np.ndarray, float]:
 
 @pytest.mark.slow
 def test_weights_stay_bounded_under_noise_for_30_minutes():
-    """σ-modification + projection keep λ̂ bounded over 30 min of sensor noise; plain Eq. (24)
-    drifts. Both formulations run in parallel processes (~2 min)."""
+    """The shipped robust law (e-modification + projection, bias neuron) keeps λ̂ bounded over
+    30 min of sensor noise; plain Eq. (24) drifts. Both formulations run in parallel
+    processes."""
     with ProcessPoolExecutor(max_workers=2) as pool:
         results = dict(zip(["paper", "cascaded"], pool.map(_long_noisy_run,
                                                            ["paper", "cascaded"])))

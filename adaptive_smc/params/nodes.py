@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..core.aerodynamics.ground_effect import GROUND_EFFECT_MODELS
+from ..core.controllers.adaptation import LEAKAGES
 from ..core.controllers.asmc import FORMULATIONS, NN_INPUTS, ControllerParams
 from ..core.plant.simulator import PlantParams
 from ..core.trajectories import (
@@ -160,8 +161,16 @@ CONTROLLER_SPECS: dict[str, ParamSpec] = {
                                     high=1e3, read_only=True),
     "rbf.position_high_m": ParamSpec("centre box high corner for position [m]", low=-1e3,
                                      high=1e3, read_only=True),
+    "rbf.bias": ParamSpec("a constant bias neuron after the N Gaussians (an integral of S "
+                          "at adaptation.bias_rate)", read_only=True),
     "adaptation.rate": _nonneg(f"γ of λ̂̇ = γ H Sᵀ {_SIX}", 1e4),
-    "adaptation.sigma_modification": _nonneg("σ-modification leak [1/s]", 100.0),
+    "adaptation.sigma_modification": _nonneg(
+        "leak σ [1/s] (e_modification: per unit |S|)", 100.0),
+    "adaptation.bias_rate": _nonneg(f"γ_b of the bias neuron (rbf.bias) {_SIX}", 1e4),
+    "adaptation.leakage": ParamSpec("leak of the update law (docs/control-law.md)",
+                                    choices=LEAKAGES),
+    "adaptation.leak_start": ParamSpec("switching_sigma: no leak while ‖λ̂_j‖ ≤ this × λ_max",
+                                       low=0.0, high=1.0, low_exclusive=True),
     "adaptation.weight_bound": _pos(f"projection bound ‖λ̂_j‖ ≤ λ_max {_SIX}", 1e6),
     "adaptation.dead_zone": ParamSpec("adapt on S − Φ sat(S/Φ) (dead zone) instead of S"),
     "max_dt_s": _pos("longest adaptation step integrated [s]", 1.0),

@@ -226,7 +226,7 @@ def run_compare(settings: CompareSettings, progress: Progress | None = None) -> 
 
     def warm_weights(flight: PlannedFlight) -> np.ndarray:
         params = flight.spec.controller
-        shape = (params.rbf.n_neurons, 6)
+        shape = (params.rbf.network().n_features, 6)
         return _mean_weights(learned[flight.scenario, flight.controller], shape)
 
     if progress is not None:

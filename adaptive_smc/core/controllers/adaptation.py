@@ -7,12 +7,29 @@ offered, each a parameter:
 * **dead zone** through the boundary layer: adapt on ``S_Δ = S − Φ sat(S/Φ)`` instead of S,
   so nothing is learned inside the boundary layer, where noise dominates (R. M. Sanner,
   J.-J. E. Slotine, "Gaussian networks for direct adaptive control", IEEE TNN 3(6), 1992);
-* **σ-modification** ``−γ σ λ̂`` leaking the weights toward zero (Ioannou & Kokotović 1983);
+* **leakage** toward zero, one of (``leakage``):
+
+  - ``sigma`` — σ-modification ``−γ σ λ̂`` (Ioannou & Kokotović 1983). Bounded, but under a
+    constant disturbance the equilibrium is ``γ H s = γ σ λ̂``: a steady surface, i.e. a
+    steady tracking error, proportional to σ and to the weights the disturbance needs;
+  - ``switching_sigma`` — the switching σ-modification (Ioannou & Tsakalis 1986; Ioannou &
+    Sun §8.4.1): per column, no leak while ``‖λ̂_j‖ ≤ M_0``, ``σ (‖λ̂_j‖/M_0 − 1)`` up to
+    ``2 M_0``, ``σ`` beyond, with ``M_0 = leak_start · λ_max,j``. Inside ``M_0`` the law is
+    Eq. (24) itself, so a constant disturbance the network can represent within ``M_0`` is
+    learned without bias (S → 0), while drifting weights are still pulled back;
+  - ``e_modification`` — ``−γ σ |s_j| λ̂`` (K. S. Narendra, A. M. Annaswamy, "A new adaptive
+    law for robust adaptation without persistent excitation", IEEE TAC 32(2), 1987): the leak
+    fades with the surface, so the steady-state bias of ``sigma`` shrinks with the error;
+  - ``layer_sigma`` — ``−γ σ min(|s_j|/Φ_j, 1) λ̂``: the σ-modification outside the boundary
+    layer Φ, fading linearly to zero inside it — e-modification with its leak capped at σ,
+    so a large surface (a vehicle pushed off its track) does not leak the estimate faster
+    than ``sigma`` would;
 * **projection** of every output column of λ̂ onto the ball ``‖λ̂_j‖ ≤ λ_max`` (Ioannou & Sun
   §8.5.4; discrete-time: rescale after the step), which keeps the weights bounded whatever the
   noise.
 
-With all three off, the law is exactly Eq. (24) and the Lyapunov argument (25)–(27) applies.
+With the dead zone off, σ = 0 and λ_max = ∞, the law is exactly Eq. (24) and the Lyapunov
+argument (25)–(27) applies.
 Sign: with ``e = x − x_r`` and ``Δ̂`` *subtracted* in the control (Eq. (23)), Eq. (26) gives
 ``L̇ = −Sᵀ(C1 S + C2 sat) + Sᵀ λ̃ᵀ H − tr(λ̃ᵀ λ̂̇)/γ`` with ``λ̃ = λ − λ̂``, so ``λ̂̇ = +γ H Sᵀ``
 cancels the cross term.
@@ -35,15 +52,27 @@ class AdaptationParams:
     Attributes:
         rate: γ (6,) of Eq. (24) [(m/s²)/(m/s) per unit feature² for translation, likewise
             rad/s² per rad/s for rotation]; 0 freezes a column.
-        sigma_modification: σ ≥ 0 [1/s].
+        sigma_modification: σ ≥ 0 of the leak [1/s] (``e_modification``: per unit |s|,
+            [1/(m/s)] or [1/(rad/s)]).
         weight_bound: λ_max (6,) > 0 of the projection (inf disables it).
         dead_zone: adapt on S_Δ instead of S.
+        leakage: ``sigma``, ``switching_sigma``, ``e_modification`` or ``layer_sigma``
+            (module docstring).
+        leak_start: M_0 / λ_max of ``switching_sigma``, in (0, 1].
+        bias_rate: γ_b (6,) of the bias neuron's weights (``rbf.bias``), per output.
     """
 
     rate: tuple[float, ...] = (6.0, 6.0, 6.0, 10.0, 10.0, 2.0)
-    sigma_modification: float = 0.05
+    sigma_modification: float = 0.25
     weight_bound: tuple[float, ...] = (20.0, 20.0, 20.0, 100.0, 100.0, 50.0)
     dead_zone: bool = False
+    leakage: str = "e_modification"
+    leak_start: float = 0.5
+    bias_rate: tuple[float, ...] = (0.0, 0.0, 6.0, 0.0, 0.0, 0.0)
+
+
+LEAKAGES = ("sigma", "switching_sigma", "e_modification", "layer_sigma")
+"""Values of :attr:`AdaptationParams.leakage`, in the order of their kernel codes."""
 
 
 @kernel
@@ -53,32 +82,61 @@ def saturate(x: float) -> float:
 
 
 @kernel
+def leak_factor(leakage: int, sigma: float, column_norm: float, start_norm: float,
+                s: float, layer: float) -> float:
+    """σ_eff of one column: the leak is ``−γ σ_eff λ̂_j`` (module docstring; ``leakage`` is
+    the index of :data:`LEAKAGES`, ``column_norm`` = ‖λ̂_j‖, ``start_norm`` = M_0, ``s`` the
+    surface, ``layer`` its boundary layer Φ)."""
+    if leakage == 1:
+        if column_norm <= start_norm:
+            return 0.0
+        return sigma * min(column_norm / start_norm - 1.0, 1.0)
+    if leakage == 2:
+        return sigma * abs(s)
+    if leakage == 3:
+        return sigma * min(abs(s) / layer, 1.0)
+    return sigma
+
+
+@kernel
 def robust_update(weights: np.ndarray, features: np.ndarray, surface: np.ndarray,
                   rate: np.ndarray, sigma: float, bound: np.ndarray, dead_zone: bool,
-                  boundary_layer: np.ndarray, dt_s: float) -> None:
+                  boundary_layer: np.ndarray, dt_s: float, leakage: int,
+                  leak_start: float, has_bias: bool, bias_rate: np.ndarray) -> None:
     """One explicit-Euler step of ``dt_s`` [s] of the robust Eq. (24) for one vehicle, in place.
 
-    ``λ̂ ← λ̂ + dt (γ_j s_j H − σ γ_j λ̂)``, then every column projected onto
-    ``‖λ̂_j‖ ≤ λ_max,j``; ``s = S``, or ``S_Δ = S − Φ sat(S/Φ)`` with the dead zone.
+    ``λ̂ ← λ̂ + dt (γ_j s_j H − σ_eff γ_j λ̂)`` (σ_eff: :func:`leak_factor` of the column
+    before the step), then every column projected onto ``‖λ̂_j‖ ≤ λ_max,j``; ``s = S``, or
+    ``S_Δ = S − Φ sat(S/Φ)`` with the dead zone.
 
     Args:
         weights: λ̂ (N, 6), updated in place; features: H (N,); surface: S (6,).
-        rate: γ (6,) (0 where the vehicle does not adapt); sigma: σ [1/s]; bound: λ_max (6,);
-        dead_zone: adapt on S_Δ; boundary_layer: Φ (6,) (for the dead zone); dt_s: step [s].
+        rate: γ (6,) (0 where the vehicle does not adapt); sigma: σ; bound: λ_max (6,);
+        dead_zone: adapt on S_Δ; boundary_layer: Φ (6,) (for the dead zone); dt_s: step [s];
+        leakage: index of :data:`LEAKAGES`; leak_start: M_0 / λ_max (``switching_sigma``);
+        has_bias: the last row of λ̂ is the bias neuron's, updated at ``bias_rate`` (6,) γ_b
+            instead of γ (its leak likewise).
     """
     n_neurons = weights.shape[0]
     for j in range(6):
         s = surface[j]
         if dead_zone:
             s = s - boundary_layer[j] * saturate(s / boundary_layer[j])
-        step = dt_s * rate[j] * s
-        leak = dt_s * (sigma * rate[j])
+        sigma_eff = 0.0
+        if sigma > 0.0:
+            norm2 = 0.0
+            if leakage == 1:
+                for i in range(n_neurons):
+                    norm2 += weights[i, j] * weights[i, j]
+            sigma_eff = leak_factor(leakage, sigma, math.sqrt(norm2), leak_start * bound[j],
+                                    surface[j], boundary_layer[j])
         norm2 = 0.0
         for i in range(n_neurons):
+            gamma = bias_rate[j] if has_bias and i == n_neurons - 1 else rate[j]
             old = weights[i, j]
-            new = old + features[i] * step
-            if sigma > 0.0:
-                new -= leak * old
+            new = old + features[i] * (dt_s * gamma * s)
+            if sigma_eff > 0.0:
+                new -= dt_s * (sigma_eff * gamma) * old
             weights[i, j] = new
             norm2 += new * new
         if norm2 > bound[j] * bound[j]:

@@ -59,7 +59,7 @@ from ..rotations import (
     wrap_angle,
 )
 from ..vehicle import GRAVITY_MPS2, VehicleParams, rotor_thrust_components
-from .adaptation import AdaptationParams, robust_update, saturate
+from .adaptation import LEAKAGES, AdaptationParams, robust_update, saturate
 from .interface import ControlOutput, ReferenceSample, VehicleState
 from .rbf import RBFNetwork, rbf_features
 from .thrust_vector import specific_thrust, thrust_and_attitude
@@ -79,6 +79,8 @@ class RBFParams:
         velocity_range_mps: half-width of the box the centres cover for ẋ, ẏ, ż [m/s].
         rate_range_radps: half-width for φ̇, θ̇, ψ̇ [rad/s].
         position_low_m, position_high_m: box for x, y, z when the input includes position [m].
+        bias: a constant bias neuron after the N Gaussians (:mod:`.rbf`; its rate is
+            ``adaptation.bias_rate``).
     """
 
     n_neurons: int = 40
@@ -88,6 +90,7 @@ class RBFParams:
     rate_range_radps: float = 2.0
     position_low_m: tuple[float, float, float] = (-1.0, -1.0, 0.0)
     position_high_m: tuple[float, float, float] = (1.0, 1.0, 2.0)
+    bias: bool = True
 
     def network(self) -> RBFNetwork:
         """The RBF network these parameters describe."""
@@ -97,7 +100,8 @@ class RBFParams:
         if self.input == "velocity_position":
             low += list(self.position_low_m)
             high += list(self.position_high_m)
-        return RBFNetwork.halton_grid(self.n_neurons, np.array(low), np.array(high), self.width)
+        return RBFNetwork.halton_grid(self.n_neurons, np.array(low), np.array(high), self.width,
+                                      self.bias)
 
 
 @dataclass(frozen=True)
@@ -139,10 +143,11 @@ class ControllerParams:
 INPUT_BOUND = 1e6
 """Largest magnitude accepted in any state or reference component (m, m/s, rad/s, m/s²)."""
 
-# Per-vehicle parameter table (B, 7, 6) read by the kernels: rows of six (x, y, z, φ, θ, ψ) …
-_K, _C1, _C2, _PHI, _RATE, _BOUND, _MISC = range(7)
-# … and the columns of row _MISC.
+# Per-vehicle parameter table (B, 9, 6) read by the kernels: rows of six (x, y, z, φ, θ, ψ) …
+_K, _C1, _C2, _PHI, _RATE, _BOUND, _MISC, _ADAPT, _BIAS_RATE = range(9)
+# … and the columns of rows _MISC and _ADAPT.
 _TILT_KP, _TILT_KD, _MAX_TILT, _MIN_COS, _SIGMA, _DEAD_ZONE = range(6)
+_LEAKAGE, _LEAK_START = range(2)
 # The controller's vehicle model (9,), shared by the batch.
 _MASS, _J, _U1_MAX, _ARM, _RHO, _F_MIN, _F_MAX = 0, 1, 4, 5, 6, 7, 8
 # Columns of the packed output (B, 29) (ControlOutput's float fields are views into it) and of
@@ -180,6 +185,13 @@ class AdaptiveSlidingModeController:
             raise ValueError(f"formulation: {first.formulation!r}; allowed: {FORMULATIONS}")
         if first.rbf.input not in NN_INPUTS:
             raise ValueError(f"rbf.input: {first.rbf.input!r}; allowed: {NN_INPUTS}")
+        for p in params:
+            if p.adaptation.leakage not in LEAKAGES:
+                raise ValueError(f"adaptation.leakage: {p.adaptation.leakage!r}; allowed: "
+                                 f"{LEAKAGES}")
+            if not 0.0 < p.adaptation.leak_start <= 1.0:
+                raise ValueError(f"adaptation.leak_start: {p.adaptation.leak_start}; allowed: "
+                                 "(0, 1]")
         for p in params[1:]:
             if (p.formulation, p.rbf, p.vehicle) != (first.formulation, first.rbf, first.vehicle):
                 raise ValueError("AdaptiveSlidingModeController: formulation, rbf and vehicle "
@@ -196,9 +208,10 @@ class AdaptiveSlidingModeController:
                                 v.arm_length_m, v.moment_ratio_m, v.rotor_thrust_min_n,
                                 v.rotor_thrust_max_n], dtype=float)
         self._table = _parameter_table(params)
-        self._active = bool(np.any(self._table[:, _RATE] > 0.0))
+        self._active = bool(np.any(self._table[:, _RATE] > 0.0)
+                            or (first.rbf.bias and np.any(self._table[:, _BIAS_RATE] > 0.0)))
         self._max_dt = min(p.max_dt_s for p in params)
-        self._weights = np.zeros((len(params), self.network.n_neurons, 6))
+        self._weights = np.zeros((len(params), self.network.n_features, 6))
         self.adapting = True
         """False holds λ̂ (the estimate is still applied): frozen adaptation."""
         self._last_t: float | None = None
@@ -268,15 +281,18 @@ class AdaptiveSlidingModeController:
 
 
 def _parameter_table(params: list[ControllerParams]) -> np.ndarray:
-    """The per-vehicle parameter table (B, 7, 6) of the kernels (rows ``_K`` … ``_MISC``)."""
-    table = np.empty((len(params), 7, 6))
+    """The per-vehicle parameter table (B, 9, 6) of the kernels (rows ``_K`` …
+    ``_BIAS_RATE``)."""
+    table = np.zeros((len(params), 9, 6))
     for row, p in zip(table, params):
         a = p.adaptation
         row[_K], row[_C1], row[_C2] = p.surface_slope, p.reaching_gain, p.switching_gain
         row[_PHI], row[_BOUND] = p.boundary_layer, a.weight_bound
         row[_RATE] = a.rate if p.adaptive else 0.0
+        row[_BIAS_RATE] = a.bias_rate if p.adaptive else 0.0
         row[_MISC] = (p.tilt_kp, p.tilt_kd, p.max_tilt_rad, p.min_tilt_cos,
                       a.sigma_modification, float(a.dead_zone))
+        row[_ADAPT, _LEAKAGE], row[_ADAPT, _LEAK_START] = LEAKAGES.index(a.leakage), a.leak_start
     return table
 
 
@@ -286,7 +302,8 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
               velocity_ref: np.ndarray, acceleration_ref: np.ndarray, yaw_ref: np.ndarray,
               yaw_rate_ref: np.ndarray, table: np.ndarray, model: np.ndarray,
               centres: np.ndarray, scale: np.ndarray, offset: np.ndarray, exponent_gain: float,
-              weights: np.ndarray, dt_adapt_s: float, out: np.ndarray, flags: np.ndarray) -> None:
+              weights: np.ndarray, dt_adapt_s: float, out: np.ndarray,
+              flags: np.ndarray) -> None:
     """One ASMC step of B vehicles: :func:`guard_inputs`, :func:`asmc_law`, then (where
     ``dt_adapt_s`` > 0 and the inputs were valid) :func:`~.adaptation.robust_update`.
 
@@ -295,8 +312,9 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
         position … angular_velocity: the state (B, 3), (B, 3), (B, 4) q_wxyz, (B, 3)
             (:class:`~.interface.VehicleState`); position_ref … yaw_rate_ref: the reference
             (B, 3) × 3, (B,), (B,) (:class:`~.interface.ReferenceSample`). Read only.
-        table: (B, 7, 6) per-vehicle parameters; model: (9,) the vehicle model.
-        centres, scale, offset, exponent_gain: the RBF network (:func:`~.rbf.rbf_features`).
+        table: (B, 9, 6) per-vehicle parameters; model: (9,) the vehicle model.
+        centres, scale, offset, exponent_gain: the RBF network (:func:`~.rbf.rbf_features`;
+            ``weights`` has one row more than ``centres`` with the bias neuron).
         weights: λ̂ (B, N, 6), updated in place; dt_adapt_s: adaptation step [s] (0: none).
         out: (B, 29) written with the outputs; flags: (B, 2) with saturated, guarded.
 
@@ -311,7 +329,7 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
             and yaw_ref.shape[0] == n and yaw_rate_ref.shape[0] == n):
         raise ValueError("AdaptiveSlidingModeController: every input needs one row per vehicle")
     x, r = np.empty(13), np.empty(11)
-    features, xi = np.empty(centres.shape[0]), np.empty(centres.shape[1])
+    features, xi = np.empty(weights.shape[1]), np.empty(centres.shape[1])
     for b in range(n):
         for i in range(3):
             x[i], x[3 + i], x[10 + i] = position[b, i], velocity[b, i], angular_velocity[b, i]
@@ -328,7 +346,9 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
         flags[b, _GUARDED] = guarded or not valid
         if dt_adapt_s > 0.0 and valid:
             robust_update(weights[b], features, out[b, _SURFACE:], g[_RATE], g[_MISC, _SIGMA],
-                          g[_BOUND], g[_MISC, _DEAD_ZONE] > 0.5, g[_PHI], dt_adapt_s)
+                          g[_BOUND], g[_MISC, _DEAD_ZONE] > 0.5, g[_PHI], dt_adapt_s,
+                          int(g[_ADAPT, _LEAKAGE]), g[_ADAPT, _LEAK_START],
+                          weights.shape[1] > centres.shape[0], g[_BIAS_RATE])
 
 
 @kernel
@@ -370,7 +390,7 @@ def asmc_law(cascaded: bool, x: np.ndarray, r: np.ndarray, g: np.ndarray, model:
 
     Args:
         cascaded: formulation; x: state (13,); r: reference (11,); g: parameters (7, 6);
-        model: vehicle model (9,); centres … exponent_gain: the network; weights: λ̂ (N, 6);
+        model: vehicle model (9,); centres … exponent_gain: the network; weights: λ̂ (F, 6);
         xi: (d,) and features: (N,) scratch, ``features`` left holding H(ξ);
         out: (29,) written with the outputs.
 

@@ -1,7 +1,8 @@
 """Save and load learned weights λ̂ so a flight can warm-start from the previous one.
 
-Format: NumPy ``.npz`` with ``weights`` (N, 6) and the network description it belongs to
-(formulation, input, N, width, input box); loading into a different network is refused.
+Format: NumPy ``.npz`` with ``weights`` (F, 6) (F = N, or N + 1 with the bias neuron) and the
+network description it belongs to (formulation, input, N, bias, width, input box); loading into
+a different network is refused.
 """
 
 from __future__ import annotations
@@ -18,13 +19,14 @@ from .asmc import ControllerParams
 def _describe(params: ControllerParams) -> dict[str, np.ndarray]:
     rbf = params.rbf
     return {"formulation": np.array(params.formulation), "input": np.array(rbf.input),
-            "n_neurons": np.array(rbf.n_neurons), "width": np.array(rbf.width),
+            "n_neurons": np.array(rbf.n_neurons), "bias": np.array(rbf.bias),
+            "width": np.array(rbf.width),
             "box": np.array([rbf.velocity_range_mps, rbf.rate_range_radps,
                              *rbf.position_low_m, *rbf.position_high_m])}
 
 
 def save_weights(path: str | Path, weights: np.ndarray, params: ControllerParams) -> Path:
-    """Write ``weights`` (N, 6) atomically to ``path`` (``.npz``)."""
+    """Write ``weights`` (F, 6) atomically to ``path`` (``.npz``)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
@@ -35,7 +37,7 @@ def save_weights(path: str | Path, weights: np.ndarray, params: ControllerParams
 
 
 def load_weights(path: str | Path, params: ControllerParams) -> np.ndarray:
-    """Weights (N, 6) from ``path``.
+    """Weights (F, 6) from ``path``.
 
     Raises:
         ValueError: unreadable file, or saved for another network (the message says which
