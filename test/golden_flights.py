@@ -43,7 +43,7 @@ def _flights() -> list[tuple[FlightSpec, float, np.ndarray | None]]:
             spec = FlightSpec(name=f"{sc_name}/{ctrl_name}", case=sc_name, seed=SEED,
                               plant=sc.plant, controller=entry.params,
                               trajectory=sc.trajectory)
-            weights = (0.05 * rng.normal(size=(entry.params.rbf.n_neurons, 6))
+            weights = (0.05 * rng.normal(size=(entry.params.rbf.network().n_features, 6))
                        if ctrl_name == WARM else None)
             out.append((spec, min(DURATION_S, sc.duration_s), weights))
     return out
