@@ -126,12 +126,16 @@ def _growth(doc: dict, controller: str) -> str:
 def _growth_sentence(doc: dict) -> str:
     mass = [f"mass-{f:.1f}" for f in MASS_FACTORS]
     failed = {c: sum(doc["results"][m][c]["failures"] for m in mass) for c in doc["controllers"]}
+    worse = [m for m in mass if doc["results"][m][CANDIDATE]["error_1norm"]["z"]
+             > doc["results"][m][BASELINE]["error_1norm"]["z"]]
+    verdict = (f"`{CANDIDATE}`'s z error is above `{BASELINE}`'s on {', '.join(worse)}"
+               if worse else f"`{CANDIDATE}`'s z error stays below `{BASELINE}`'s on both")
     return (f"the z error of `{CANDIDATE}` grows {_growth(doc, CANDIDATE)} "
             f"({failed[CANDIDATE]} failed flights), of `{BASELINE}` {_growth(doc, BASELINE)} "
             f"({failed[BASELINE]}), of the non-adaptive `smc` {_growth(doc, 'smc')} "
-            f"({failed['smc']}). The PID's velocity integrator removes a constant weight error "
-            "in steady state, whereas the σ-modification of the ASMC's update law leaks its "
-            "estimate towards zero — bounded weights for a bias under a constant disturbance.")
+            f"({failed['smc']}); {verdict}. A constant weight error is what the bias neuron "
+            "(an integral of S on z) and the e-modification (a leak that fades with |S|, so no "
+            "steady bias) are for — docs/control-law.md, \"Adaptation law\".")
 
 
 def _dropout_outcome(doc: dict, name: str) -> str:
@@ -150,6 +154,9 @@ def _observations(doc: dict) -> list[str]:
     landing = doc["results"]["takeoff-landing"]
     law = controllers()[CANDIDATE].params.adaptation
     leak = law.sigma_modification * law.rate[0]
+    leak_text = (f"σ-modification (σγ = {leak:.2g} 1/s on x, y, z)" if law.leakage == "sigma"
+                 else f"{law.leakage.replace('_', '-')} (σγ|S| = {leak:.2g} 1/s per m/s of "
+                 "|S| on x, y, z)")
     lines = [
         "* The `wall-dip` rows of `smc` and `asmc-cascaded` are the flights of cases 2 and 3 "
         "of the experiment above in the `cascaded` formulation, `asmc-paper` those of case 3 "
@@ -157,10 +164,9 @@ def _observations(doc: dict) -> list[str]:
         f"* Warm start: over the {len(warm)} scenarios where both flew, the RMS error of "
         f"`asmc-cascaded-warm` differs from the cold start's by {100 * min(warm):+.1f} % … "
         f"{100 * max(warm):+.1f} % (median {100 * sorted(warm)[len(warm) // 2]:+.1f} %). The "
-        "σ-modification "
-        f"(σγ = {leak:.2g} 1/s on x, y, z) forgets initial weights within seconds, so only the "
-        "first seconds "
-        "differ; the short take-off/landing shows it most (z "
+        f"update law (γ = {law.rate[0]:g} on x, y, z; leak: {leak_text}) moves the weights to "
+        "what the flight needs within seconds, so mostly the first seconds differ; the short "
+        "take-off/landing shows it most (z "
         f"{_mm(landing[CANDIDATE]['error_1norm']['z'])} → "
         f"{_mm(landing['asmc-cascaded-warm']['error_1norm']['z'])} mm).",
         f"* The network on [velocity, position] is worse than on the velocity alone in "
