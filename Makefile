@@ -13,6 +13,9 @@ FLIGHTS ?= 12
 OUT     ?= results/
 # Extra pytest arguments, e.g.  make test PYTEST_ARGS='-m "not slow" -x'
 PYTEST_ARGS ?=
+# make test runs the suite on this many pytest-xdist worker processes, a test file per worker
+# at a time (docs/design.md, "Test suite in two processes"); 0 = one process.
+TEST_WORKERS ?= 2
 
 # Environment for everything that runs from the venv: only the venv's ROS (the PyPI wheels,
 # whose ament index lives in the venv prefix), never a sourced /opt/ros underlay, whose
@@ -49,7 +52,8 @@ compare: bootstrap
 	@$(VENV_ENV) $(PY) scripts/make_results.py --part compare --flights $(FLIGHTS)
 
 # ROS_DOMAIN_ID is derived from the recipe shell's pid (1..100) and discovery is kept on
-# this host, so two test runs at once (or a real robot on the LAN) never see each other.
+# this host, so two test runs at once (or a real robot on the LAN) never see each other; the
+# test harness gives each xdist worker a domain of its own (test/ros_harness.py).
 # pytest's exit code 5 ("no tests collected") is a failure here: the suite has tests.
 test: bootstrap
 	@domain=$$(( $$$$ % 100 + 1 )); \
@@ -59,7 +63,7 @@ test: bootstrap
 	$(VENV_ENV) $(VENV_ABS)/bin/adaptive-smc compile || exit 1; \
 	echo "make test: pytest (ROS_DOMAIN_ID=$$domain, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)"; \
 	test_rc=0; $(VENV_ENV) ROS_DOMAIN_ID=$$domain ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
-		$(PY) -m pytest $(PYTEST_ARGS) || test_rc=$$?; \
+		$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS) || test_rc=$$?; \
 	if [ $$test_rc -eq 5 ]; then echo "make test: pytest collected no tests -- failing" >&2; fi; \
 	if [ $$lint_rc -ne 0 ]; then echo "make test: ruff check failed" >&2; fi; \
 	[ $$lint_rc -eq 0 ] && [ $$test_rc -eq 0 ]

@@ -53,11 +53,21 @@ STOP_TIMEOUT_S = 15.0
 T = TypeVar("T")
 
 
+XDIST_DOMAIN_SLOTS = 3
+"""pytest-xdist workers that get a domain of their own (``make test`` runs two)."""
+
+
 def session_domain_id() -> int:
-    """The ``ROS_DOMAIN_ID`` of this session: ``os.getpid() % 100 + 1`` of the calling process.
+    """The ``ROS_DOMAIN_ID`` of this session: ``os.getpid() % 100 + 1`` of the calling process;
+    in pytest-xdist worker ``gwK`` (K < :data:`XDIST_DOMAIN_SLOTS`) ``ppid % 70 + 1 + 70 K`` of
+    its controlling process (at most 210, below Fast DDS's limit of 232), so the workers of one
+    run never share a domain.
 
     Called once per session (by the ``ros_session`` fixture, or once by a benchmark).
     """
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    if worker.startswith("gw") and worker[2:].isdigit() and int(worker[2:]) < XDIST_DOMAIN_SLOTS:
+        return os.getppid() % 70 + 1 + 70 * int(worker[2:])
     return os.getpid() % 100 + 1
 
 
