@@ -111,3 +111,17 @@ def test_unknown_leakage_and_out_of_range_threshold_are_refused():
     with pytest.raises(ValueError, match=r"adaptation\.leak_start"):
         AdaptiveSlidingModeController([replace(base, adaptation=replace(
             base.adaptation, leak_start=0.0))])
+
+
+def test_a_weights_file_from_before_the_bias_neuron_loads_into_a_network_without_it(tmp_path):
+    """Files saved before ``bias`` was part of the description carry no ``bias`` key: they
+    belong to a network without the bias neuron (and are refused by one with it)."""
+    plain = ControllerParams(rbf=RBFParams(bias=False))
+    path = save_weights(tmp_path / "old.npz", np.ones((40, 6)), plain)
+    with np.load(path) as data:
+        old = {k: data[k] for k in data.files if k != "bias"}
+    np.savez(path, **old)
+    assert load_weights(path, plain).shape == (40, 6)
+    with pytest.raises(ValueError, match="bias"):
+        load_weights(path, ControllerParams(rbf=RBFParams(bias=True)))
+

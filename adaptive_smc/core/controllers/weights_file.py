@@ -48,6 +48,7 @@ def load_weights(path: str | Path, params: ControllerParams) -> np.ndarray:
             saved = {k: data[k] for k in data.files}
     except (OSError, ValueError) as exc:
         raise ValueError(f"weights file {path}: cannot read ({exc})") from None
+    saved.setdefault("bias", np.array(False))  # files written before the bias neuron existed
     for key, value in _describe(params).items():
         if key not in saved or not np.array_equal(saved[key], value):
             raise ValueError(f"weights file {path}: saved for another network ({key} "
