@@ -15,6 +15,7 @@ import dataclasses
 import math
 import re
 import signal
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -513,3 +514,54 @@ def test_plant_does_not_publish_the_samples_its_dropout_schedule_loses(
     assert len(received) >= 0.95 * len(delivered)
     missing, inside = unanswered(logs["cmd/wrench"].stamps(), logs["odom"].stamps())
     assert inside > 100 and not missing
+
+
+def test_plant_holds_t0_until_the_recorder_has_matched_every_publisher_it_sees(
+        node_launcher: NodeLauncher, ros_client: RosClient) -> None:
+    """``start.recorder_status``: a report that a topic with a publisher in the graph has no
+    matched publisher yet keeps the plant at t = 0 (no odometry); the report of the match
+    releases it. (The first clean-clone CI run with two test workers lost 1.55 s of the
+    controller's topics from a fly bag: the recorder's subscriptions matched late.)"""
+    from diagnostic_msgs.msg import KeyValue
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from std_msgs.msg import String
+
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    status = ros_client.publisher(DiagnosticStatus, "test_recorder/matched", latched)
+    ros_client.publisher(String, "test_recorded_topic")  # a publisher the plant sees
+
+    def report(count: int) -> None:
+        status.publish(DiagnosticStatus(name="recorder", values=[
+            KeyValue(key="/test_recorded_topic", value=str(count))]))
+
+    report(0)
+    odom = ros_client.subscribe(Odometry, "odom", sensor_qos())
+    plant = node_launcher.start_plant("-p", "lockstep:=false",
+                                      "-p", "start.recorder_status:=test_recorder/matched")
+    odom.wait_matched()
+    plant.wait_for_output("plant:")
+    time.sleep(2.0)
+    assert len(odom) == 0, "the plant flew before the recorder had matched the publisher"
+    report(1)
+    odom.wait_for(10, timeout_s=10.0)
+    assert plant.alive(), plant.describe()
+
+
+def test_recorder_reports_the_publishers_matched_to_its_subscriptions(
+        node_launcher: NodeLauncher, ros_client: RosClient, tmp_path: Path) -> None:
+    """``recorder/matched_publishers``: 0 for a recorded topic nobody publishes, 1 once a
+    publisher is matched (the count DDS matched, latched for late subscribers)."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    node_launcher.start("recorder", "-p", f"output:={tmp_path / 'bag'}",
+                        "-p", "topics:=['cmd/wrench', 'odom']", params_file=None)
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    reports = ros_client.subscribe(DiagnosticStatus, "recorder/matched_publishers", latched)
+
+    def matched(msg: DiagnosticStatus) -> dict[str, str]:
+        return {kv.key: kv.value for kv in msg.values}
+
+    first = reports.wait_for(1, timeout_s=START_TIMEOUT_S)[-1]
+    assert matched(first) == {"/cmd/wrench": "0", "/odom": "0"}
+    ros_client.publisher(WrenchStamped, "cmd/wrench")
+    reports.wait_for(1, where=lambda m: matched(m)["/cmd/wrench"] == "1", timeout_s=10.0)

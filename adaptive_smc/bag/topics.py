@@ -159,3 +159,9 @@ def is_odometry(topic: str) -> bool:
     """Whether ``topic`` is the flight's ``/odom`` (relative to any namespace; published with
     sensor-data QoS)."""
     return table_topic(topic, (ODOM.topic,)) is not None
+
+
+MATCHED_TOPIC = "recorder/matched_publishers"
+"""The recorder's latched report of the publishers matched to each of its subscriptions
+(``diagnostic_msgs/DiagnosticStatus``; :mod:`adaptive_smc.nodes.recorder`)."""
+

@@ -36,7 +36,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..bag.topics import INFO_TOPIC, RECORDED_TOPICS
+from ..bag.topics import INFO_TOPIC, MATCHED_TOPIC, RECORDED_TOPICS
 from ..flight_record import wall_meta
 from ..mavlink.double.params import AUTOPILOTS
 from ..params.case_file import FlightCase
@@ -113,7 +113,8 @@ def start_nodes(case: FlightCase, bag: Path, mode: str, seed: int, env: dict[str
                   "-p", f"clock.mode:={'sim' if sim else 'wall'}",
                   "-p", f"lockstep:={'true' if sim else 'false'}",
                   "-p", f"clock.real_time_factor:={0.0 if mode == 'fast' else 1.0}",
-                  "-p", "start.odom_subscribers:=2"]  # controller and recorder
+                  "-p", "start.odom_subscribers:=2",  # controller and recorder
+                  "-p", f"start.recorder_status:={MATCHED_TOPIC}"]
     controller_args = [*params, *overlay, *clock]
     if formulation:
         controller_args += ["-p", f"formulation:={formulation}"]

@@ -46,7 +46,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
@@ -72,6 +72,10 @@ EXTRA = {
     "start.odom_subscribers": (0, ParamSpec("hold at t = 0 until odom has this many "
                                             "subscribers (lockstep: and cmd/wrench a "
                                             "publisher)", low=0, high=100)),
+    "start.recorder_status": ("", ParamSpec(
+        "a recorder's recorder/matched_publishers topic: also hold until it reports, for each "
+        "of its topics, as many matched publishers as this node sees in the graph ('' = no "
+        "recorder to wait for)")),
     "start.timeout_s": (30.0, ParamSpec("longest such hold (wall time) [s]", low=0.0,
                                         high=600.0)),
     "command.source": ("ros", ParamSpec("rotor commands from cmd/wrench (ros) or from the "
@@ -102,6 +106,8 @@ class PlantNode(Node):
         self._lockstep_timeout = float(extra["lockstep_timeout_s"])
         self._start_subscribers = int(extra["start.odom_subscribers"])
         self._start_timeout = float(extra["start.timeout_s"])
+        recorder_status = str(extra["start.recorder_status"])
+        self._recorder_matched: dict[str, int] | None = None
         mavlink = extra["command.source"] == "mavlink"
         if mavlink and self._sim:
             raise ParameterError("command.source: mavlink needs clock.mode wall (the autopilot "
@@ -124,6 +130,11 @@ class PlantNode(Node):
         if self._stepper is None:
             self.create_subscription(WrenchStamped, "cmd/wrench", self._on_wrench, 10)
         self.create_service(Trigger, "~/reset", self._on_reset)
+        if recorder_status:
+            self.create_subscription(
+                DiagnosticStatus, recorder_status, self._on_recorder_matched,
+                QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self._wait_for_recorder = bool(recorder_status)
         self.create_timer(1.0, self._publish_diagnostics)
         self._running = True
         self._thread = threading.Thread(target=self._loop, name="plant-physics", daemon=True)
@@ -197,12 +208,33 @@ class PlantNode(Node):
         response.message = f"new flight, seed {self._seed}"
         return response
 
+    def _on_recorder_matched(self, msg: DiagnosticStatus) -> None:
+        matched = {}
+        for kv in msg.values:
+            try:
+                matched[kv.key] = int(kv.value)
+            except ValueError:
+                continue
+        self._recorder_matched = matched
+
+    def _recorder_caught_up(self) -> bool:
+        """The recorder (``start.recorder_status``) has matched every publisher of its topics
+        that this node sees in the graph (its own included): nothing sent from now on is lost
+        to the bag. True without a recorder to wait for."""
+        if not self._wait_for_recorder:
+            return True
+        matched = self._recorder_matched
+        return matched is not None and all(
+            count >= self.count_publishers(topic) for topic, count in matched.items())
+
     def _wait_for_peers(self) -> None:
         """Hold at t = 0 until the configured subscribers (and, in lockstep, the controller)
-        are discovered, so that no sample of the flight is lost to discovery."""
+        are discovered and, with ``start.recorder_status``, the recorder has matched their
+        publishers, so that no sample of the flight is lost to discovery."""
         deadline = time.monotonic() + self._start_timeout
         while self._running and time.monotonic() < deadline:
-            enough = self.count_subscribers("odom") >= self._start_subscribers
+            enough = (self.count_subscribers("odom") >= self._start_subscribers
+                      and self._recorder_caught_up())
             if enough and (not self._lockstep or self.count_publishers("cmd/wrench") > 0):
                 # The graph shows a subscription before DDS has matched its reader to our
                 # writer; samples sent in between are lost to it (best-effort odom).

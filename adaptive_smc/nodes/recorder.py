@@ -29,6 +29,13 @@ Parameters (all read-only: they fix the bag's layout):
   (:mod:`adaptive_smc.bag.live_scene`): ``/tf``, ``/scene/markers`` and, at the end,
   ``/scene/static`` (default true; needs ``odom`` among the topics).
 
+Matching report: the recorder publishes, latched, on ``recorder/matched_publishers``
+(``diagnostic_msgs/DiagnosticStatus``, a key per recorded topic, the value the number of
+publishers DDS has *matched* to its subscription — ``Subscription.get_publisher_count()``, not
+the graph) whenever those numbers change. A message sent before its writer is matched to this
+reader is lost to the bag; a plant started with ``start.recorder_status`` holds t = 0 until
+this report covers every publisher it sees (``adaptive-smc fly`` does).
+
 ``metadata.yaml`` is rosbag2's: ``ros_distro: jazzy`` and, per topic, the QoS this package's
 publisher of it offers (:func:`~adaptive_smc.bag.topics.offered_qos_of`).
 
@@ -45,6 +52,7 @@ from datetime import datetime, timezone
 from functools import partial
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException
@@ -61,6 +69,7 @@ from ..bag.topics import (
     FLIGHT_TOPICS,
     INFO_MSGTYPE,
     INFO_TOPIC,
+    MATCHED_TOPIC,
     RECORDED_TOPICS,
     TYPESTORE,
     is_odometry,
@@ -143,6 +152,10 @@ def message_class(msgtype: str) -> type:
                              f"{kind}.{name}); allowed: an installed message type") from None
 
 
+MATCHED_PERIOD_S = 0.05
+"""How often the matched-publisher counts are checked (steady time) [s]."""
+
+
 class RecorderNode(Node):
     """Records topics raw into an MCAP bag (see the module docstring)."""
 
@@ -212,9 +225,16 @@ class RecorderNode(Node):
         # then finds every other subscription of this recorder already created.
         subscriptions = sorted(zip(topics, resolved, classes, connections),
                                key=lambda entry: is_odometry(entry[0]))
-        for topic, name, cls, connection in subscriptions:
-            self.create_subscription(cls, topic, partial(self._on_message, connection),
-                                     qos(name), raw=True)
+        self._subscriptions = [
+            (name, self.create_subscription(cls, topic, partial(self._on_message, connection),
+                                            qos(name), raw=True))
+            for topic, name, cls, connection in subscriptions]
+        self._matched: dict[str, str] | None = None
+        self._matched_pub = self.create_publisher(
+            DiagnosticStatus, MATCHED_TOPIC,
+            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.create_timer(MATCHED_PERIOD_S, self._report_matched,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         # Wall (steady) time, not the node clock: flushing must go on when sim time stalls.
         self.create_timer(flush_period_s, self._writer.flush,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -236,6 +256,16 @@ class RecorderNode(Node):
             raise ParameterError(f"{name}: wrong type ({exc}); allowed: a list of strings, "
                                  "e.g. [odom, cmd/wrench]") from None
         return [] if value is None else list(value)
+
+    def _report_matched(self) -> None:
+        """``recorder/matched_publishers`` when a subscription's matched count changed."""
+        matched = {name: str(sub.get_publisher_count()) for name, sub in self._subscriptions}
+        if matched == self._matched:
+            return
+        self._matched = matched
+        self._matched_pub.publish(DiagnosticStatus(
+            name="recorder", message="matched publishers per topic",
+            values=[KeyValue(key=k, value=v) for k, v in matched.items()]))
 
     def _on_message(self, connection: Connection, data: bytes) -> None:
         """Store one message's serialised bytes, stamped with the receive time (and the scene
