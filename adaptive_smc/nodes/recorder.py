@@ -225,7 +225,7 @@ class RecorderNode(Node):
         # then finds every other subscription of this recorder already created.
         subscriptions = sorted(zip(topics, resolved, classes, connections),
                                key=lambda entry: is_odometry(entry[0]))
-        self._subscriptions = [
+        self._recorded = [
             (name, self.create_subscription(cls, topic, partial(self._on_message, connection),
                                             qos(name), raw=True))
             for topic, name, cls, connection in subscriptions]
@@ -259,7 +259,7 @@ class RecorderNode(Node):
 
     def _report_matched(self) -> None:
         """``recorder/matched_publishers`` when a subscription's matched count changed."""
-        matched = {name: str(sub.get_publisher_count()) for name, sub in self._subscriptions}
+        matched = {name: str(sub.get_publisher_count()) for name, sub in self._recorded}
         if matched == self._matched:
             return
         self._matched = matched
