@@ -124,4 +124,3 @@ def test_a_weights_file_from_before_the_bias_neuron_loads_into_a_network_without
     assert load_weights(path, plain).shape == (40, 6)
     with pytest.raises(ValueError, match="bias"):
         load_weights(path, ControllerParams(rbf=RBFParams(bias=True)))
-

@@ -5,7 +5,8 @@ channel's ``offered_qos_profiles`` with ruamel.yaml (safe dumper, block style): 
 Python per document, 70 ms a flight bag, a quarter of the experiment's bag time. The metadata
 is a small tree of mappings, lists, integers, booleans, ``None`` and identifier-like strings,
 so :func:`dump` emits it directly, character for character what ruamel emits for the same tree
-(``test/test_bag_io.py`` checks that against ruamel itself):
+(``test/test_metadata_yaml.py`` checks that against ruamel itself, ``test/test_bag_io.py`` a
+whole bag against rosbags' own writer):
 
 * mapping keys sorted; a nested mapping or list on the lines below its key, a list's items at
   the key's own indentation (``- `` then the item's first key), mappings indented by 2;

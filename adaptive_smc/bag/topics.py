@@ -164,4 +164,3 @@ def is_odometry(topic: str) -> bool:
 MATCHED_TOPIC = "recorder/matched_publishers"
 """The recorder's latched report of the publishers matched to each of its subscriptions
 (``diagnostic_msgs/DiagnosticStatus``; :mod:`adaptive_smc.nodes.recorder`)."""
-

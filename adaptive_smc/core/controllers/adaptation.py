@@ -110,14 +110,14 @@ def robust_update(weights: np.ndarray, features: np.ndarray, surface: np.ndarray
     ``S_Δ = S − Φ sat(S/Φ)`` with the dead zone.
 
     Args:
-        weights: λ̂ (N, 6), updated in place; features: H (N,); surface: S (6,).
+        weights: λ̂ (F, 6), updated in place; features: H (F,); surface: S (6,).
         rate: γ (6,) (0 where the vehicle does not adapt); sigma: σ; bound: λ_max (6,);
         dead_zone: adapt on S_Δ; boundary_layer: Φ (6,) (for the dead zone); dt_s: step [s];
         leakage: index of :data:`LEAKAGES`; leak_start: M_0 / λ_max (``switching_sigma``);
         has_bias: the last row of λ̂ is the bias neuron's, updated at ``bias_rate`` (6,) γ_b
             instead of γ (its leak likewise).
     """
-    n_neurons = weights.shape[0]
+    n_rows = weights.shape[0]
     for j in range(6):
         s = surface[j]
         if dead_zone:
@@ -126,13 +126,13 @@ def robust_update(weights: np.ndarray, features: np.ndarray, surface: np.ndarray
         if sigma > 0.0:
             norm2 = 0.0
             if leakage == 1:
-                for i in range(n_neurons):
+                for i in range(n_rows):
                     norm2 += weights[i, j] * weights[i, j]
             sigma_eff = leak_factor(leakage, sigma, math.sqrt(norm2), leak_start * bound[j],
                                     surface[j], boundary_layer[j])
         norm2 = 0.0
-        for i in range(n_neurons):
-            gamma = bias_rate[j] if has_bias and i == n_neurons - 1 else rate[j]
+        for i in range(n_rows):
+            gamma = bias_rate[j] if has_bias and i == n_rows - 1 else rate[j]
             old = weights[i, j]
             new = old + features[i] * (dt_s * gamma * s)
             if sigma_eff > 0.0:
@@ -141,5 +141,5 @@ def robust_update(weights: np.ndarray, features: np.ndarray, surface: np.ndarray
             norm2 += new * new
         if norm2 > bound[j] * bound[j]:
             shrink = bound[j] / math.sqrt(max(norm2, 1e-300))
-            for i in range(n_neurons):
+            for i in range(n_rows):
                 weights[i, j] *= shrink

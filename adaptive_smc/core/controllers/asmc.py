@@ -302,8 +302,7 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
               velocity_ref: np.ndarray, acceleration_ref: np.ndarray, yaw_ref: np.ndarray,
               yaw_rate_ref: np.ndarray, table: np.ndarray, model: np.ndarray,
               centres: np.ndarray, scale: np.ndarray, offset: np.ndarray, exponent_gain: float,
-              weights: np.ndarray, dt_adapt_s: float, out: np.ndarray,
-              flags: np.ndarray) -> None:
+              weights: np.ndarray, dt_adapt_s: float, out: np.ndarray, flags: np.ndarray) -> None:
     """One ASMC step of B vehicles: :func:`guard_inputs`, :func:`asmc_law`, then (where
     ``dt_adapt_s`` > 0 and the inputs were valid) :func:`~.adaptation.robust_update`.
 
@@ -315,7 +314,7 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
         table: (B, 9, 6) per-vehicle parameters; model: (9,) the vehicle model.
         centres, scale, offset, exponent_gain: the RBF network (:func:`~.rbf.rbf_features`;
             ``weights`` has one row more than ``centres`` with the bias neuron).
-        weights: λ̂ (B, N, 6), updated in place; dt_adapt_s: adaptation step [s] (0: none).
+        weights: λ̂ (B, F, 6), updated in place; dt_adapt_s: adaptation step [s] (0: none).
         out: (B, 29) written with the outputs; flags: (B, 2) with saturated, guarded.
 
     Raises:
@@ -389,9 +388,9 @@ def asmc_law(cascaded: bool, x: np.ndarray, r: np.ndarray, g: np.ndarray, model:
     """The law of the module docstring for one vehicle (valid inputs).
 
     Args:
-        cascaded: formulation; x: state (13,); r: reference (11,); g: parameters (7, 6);
+        cascaded: formulation; x: state (13,); r: reference (11,); g: parameters (9, 6);
         model: vehicle model (9,); centres … exponent_gain: the network; weights: λ̂ (F, 6);
-        xi: (d,) and features: (N,) scratch, ``features`` left holding H(ξ);
+        xi: (d,) and features: (F,) scratch, ``features`` left holding H(ξ);
         out: (29,) written with the outputs.
 
     Returns:
