@@ -17,7 +17,7 @@ Every candidate is the shipped case-3 controller (``config/case3_wall_adaptive.y
   (``--robustness``: over every comparison scenario).
 
 Usage: ``python scripts/adaptation_study.py [--flights 6] [--candidates a,b,...]``
-(``--list`` prints the candidates). Flights run on a local process pool.
+(``--list`` prints the candidates; names contain no comma). Flights run on a local process pool.
 """
 
 from __future__ import annotations
@@ -83,6 +83,21 @@ def candidates() -> dict[str, ControllerParams]:
                                                                      0.0)),
                                              rbf=replace(base.rbf, bias=True))
     table["shipped (case 3 file)"] = shipped
+
+    def composite(kappa: float, radps: float, order: int, rate: float = 6.0,
+                  bias_xy: float = 6.0) -> ControllerParams:
+        return _adapt(shipped, prediction_weight=(kappa,) * 3 + (0.0,) * 3,
+                      prediction_filter_radps=radps, prediction_filter_order=order,
+                      rate=(rate,) * 3 + shipped.adaptation.rate[3:],
+                      bias_rate=(bias_xy, bias_xy) + shipped.adaptation.bias_rate[2:])
+
+    for kappa, radps, order, rate, bias_xy in (
+            (1.0, 5.0, 1, 6.0, 0.0), (10.0, 20.0, 1, 6.0, 6.0), (10.0, 20.0, 2, 6.0, 6.0),
+            (10.0, 30.0, 2, 6.0, 6.0), (10.0, 30.0, 3, 6.0, 0.0), (10.0, 30.0, 3, 6.0, 6.0),
+            (5.0, 30.0, 3, 12.0, 6.0), (5.0, 40.0, 3, 12.0, 6.0), (10.0, 40.0, 4, 6.0, 6.0)):
+        name = f"composite {kappa:g} s W{order} {radps:g} rad/s gamma {rate:g}"
+        table[name + (f" + bias x/y {bias_xy:g}" if bias_xy else "")] = composite(
+            kappa, radps, order, rate, bias_xy)
     return table
 
 

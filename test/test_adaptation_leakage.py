@@ -51,7 +51,8 @@ def test_e_modification_scales_with_the_surface_and_layer_sigma_caps_it(s):
 def _step(leakage: int, weights: np.ndarray, surface: float) -> np.ndarray:
     w = weights.copy()
     robust_update(w, np.ones(w.shape[0]), np.full(6, surface), np.ones(6), SIGMA,
-                  np.full(6, 10.0), False, np.ones(6), 0.01, leakage, 0.5, False, np.zeros(6))
+                  np.full(6, 10.0), False, np.ones(6), 0.01, leakage, 0.5, False, np.zeros(6),
+                  np.zeros(w.shape[0]), np.zeros(6), np.zeros(6))
     return w
 
 
@@ -88,7 +89,8 @@ def test_the_bias_neuron_adapts_at_its_own_rate():
     """With ``has_bias`` the last row moves at γ_b, the Gaussian rows at γ."""
     w = np.zeros((3, 6))
     robust_update(w, np.ones(3), np.ones(6), np.full(6, 2.0), 0.0, np.full(6, 1e9), False,
-                  np.ones(6), 0.1, 0, 0.5, True, np.full(6, 5.0))
+                  np.ones(6), 0.1, 0, 0.5, True, np.full(6, 5.0), np.zeros(3),
+                  np.zeros(6), np.zeros(6))
     np.testing.assert_allclose(w[:2], 0.2)
     np.testing.assert_allclose(w[2], 0.5)
 

@@ -167,6 +167,11 @@ CONTROLLER_SPECS: dict[str, ParamSpec] = {
     "adaptation.sigma_modification": _nonneg(
         "leak σ [1/s] (e_modification: per unit |S|)", 100.0),
     "adaptation.bias_rate": _nonneg(f"γ_b of the bias neuron (rbf.bias) {_SIX}", 1e4),
+    "adaptation.prediction_weight": _nonneg(
+        f"κ of composite adaptation (0: off; docs/control-law.md) {_SIX} [s]", 1e4),
+    "adaptation.prediction_filter_radps": _pos("λ_f of the prediction filter W [rad/s]", 1e4),
+    "adaptation.prediction_filter_order": ParamSpec(
+        "stages n of the prediction filter W = (λ_f/(p + λ_f))ⁿ", low=1, high=4),
     "adaptation.leakage": ParamSpec("leak of the update law (docs/control-law.md)",
                                     choices=LEAKAGES),
     "adaptation.leak_start": ParamSpec("switching_sigma: no leak while ‖λ̂_j‖ ≤ this × λ_max",

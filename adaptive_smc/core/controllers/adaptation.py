@@ -60,6 +60,10 @@ class AdaptationParams:
             (module docstring).
         leak_start: M_0 / λ_max of ``switching_sigma``, in (0, 1].
         bias_rate: γ_b (6,) of the bias neuron's weights (``rbf.bias``), per output.
+        prediction_weight: κ (6,) [s] of composite adaptation (:mod:`.composite`); 0 learns
+            from the tracking error alone (Eq. (24)).
+        prediction_filter_radps: λ_f of the prediction filters [rad/s].
+        prediction_filter_order: n of ``W(p) = (λ_f/(p + λ_f))ⁿ``, 1…4.
     """
 
     rate: tuple[float, ...] = (6.0, 6.0, 6.0, 10.0, 10.0, 2.0)
@@ -69,6 +73,9 @@ class AdaptationParams:
     leakage: str = "e_modification"
     leak_start: float = 0.5
     bias_rate: tuple[float, ...] = (0.0, 0.0, 6.0, 0.0, 0.0, 0.0)
+    prediction_weight: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    prediction_filter_radps: float = 10.0
+    prediction_filter_order: int = 2
 
 
 LEAKAGES = ("sigma", "switching_sigma", "e_modification", "layer_sigma")
@@ -99,15 +106,28 @@ def leak_factor(leakage: int, sigma: float, column_norm: float, start_norm: floa
 
 
 @kernel
+def _row_rate(i: int, n_rows: int, has_bias: bool, rate: float, bias_rate: float) -> float:
+    """γ of row ``i`` of λ̂: the bias neuron's (the last row, with ``has_bias``) or the
+    Gaussians'."""
+    return bias_rate if has_bias and i == n_rows - 1 else rate
+
+
+@kernel
 def robust_update(weights: np.ndarray, features: np.ndarray, surface: np.ndarray,
                   rate: np.ndarray, sigma: float, bound: np.ndarray, dead_zone: bool,
                   boundary_layer: np.ndarray, dt_s: float, leakage: int,
-                  leak_start: float, has_bias: bool, bias_rate: np.ndarray) -> None:
+                  leak_start: float, has_bias: bool, bias_rate: np.ndarray,
+                  filtered_features: np.ndarray, prediction_error: np.ndarray,
+                  prediction_weight: np.ndarray) -> None:
     """One explicit-Euler step of ``dt_s`` [s] of the robust Eq. (24) for one vehicle, in place.
 
-    ``λ̂ ← λ̂ + dt (γ_j s_j H − σ_eff γ_j λ̂)`` (σ_eff: :func:`leak_factor` of the column
-    before the step), then every column projected onto ``‖λ̂_j‖ ≤ λ_max,j``; ``s = S``, or
-    ``S_Δ = S − Φ sat(S/Φ)`` with the dead zone.
+    ``λ̂ ← λ̂ + dt γ_j (s_j H − κ_j ε_j H_f − σ_eff λ̂)`` (σ_eff: :func:`leak_factor` of the
+    column before the step; the κ term is composite adaptation's, :mod:`.composite`), then
+    every column projected onto ``‖λ̂_j‖ ≤ λ_max,j``; ``s = S``, or ``S_Δ = S − Φ sat(S/Φ)``
+    with the dead zone. The κ term is integrated implicitly — ε taken at the new weights,
+    which divides it by ``1 + dt κ_j Σ_i γ_i H_f,i²`` (Sherman–Morrison) — so that, like a
+    normalised LMS step, it cannot overshoot whatever κ, dt and ‖H_f‖ (an explicit step
+    diverges once ``dt κ γ ‖H_f‖² > 2``).
 
     Args:
         weights: λ̂ (F, 6), updated in place; features: H (F,); surface: S (6,).
@@ -115,7 +135,9 @@ def robust_update(weights: np.ndarray, features: np.ndarray, surface: np.ndarray
         dead_zone: adapt on S_Δ; boundary_layer: Φ (6,) (for the dead zone); dt_s: step [s];
         leakage: index of :data:`LEAKAGES`; leak_start: M_0 / λ_max (``switching_sigma``);
         has_bias: the last row of λ̂ is the bias neuron's, updated at ``bias_rate`` (6,) γ_b
-            instead of γ (its leak likewise).
+            instead of γ (its leak and prediction term likewise);
+        filtered_features: H_f (F,); prediction_error: ε (6,) [m/s², rad/s²];
+        prediction_weight: κ (6,) [s] (0: the column learns from S alone).
     """
     n_rows = weights.shape[0]
     for j in range(6):
@@ -130,11 +152,22 @@ def robust_update(weights: np.ndarray, features: np.ndarray, surface: np.ndarray
                     norm2 += weights[i, j] * weights[i, j]
             sigma_eff = leak_factor(leakage, sigma, math.sqrt(norm2), leak_start * bound[j],
                                     surface[j], boundary_layer[j])
+        correction = 0.0
+        if prediction_weight[j] > 0.0:
+            # implicit Euler on the prediction term: ε at the new weights, by Sherman–Morrison
+            step = dt_s * prediction_weight[j]
+            weighted = 0.0
+            for i in range(n_rows):
+                weighted += _row_rate(i, n_rows, has_bias, rate[j], bias_rate[j]) \
+                    * filtered_features[i] * filtered_features[i]
+            correction = step * prediction_error[j] / (1.0 + step * weighted)
         norm2 = 0.0
         for i in range(n_rows):
-            gamma = bias_rate[j] if has_bias and i == n_rows - 1 else rate[j]
+            gamma = _row_rate(i, n_rows, has_bias, rate[j], bias_rate[j])
             old = weights[i, j]
             new = old + features[i] * (dt_s * gamma * s)
+            if correction != 0.0:
+                new -= filtered_features[i] * (gamma * correction)
             if sigma_eff > 0.0:
                 new -= dt_s * (sigma_eff * gamma) * old
             weights[i, j] = new

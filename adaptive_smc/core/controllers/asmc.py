@@ -60,6 +60,13 @@ from ..rotations import (
 )
 from ..vehicle import GRAVITY_MPS2, VehicleParams, rotor_thrust_components
 from .adaptation import LEAKAGES, AdaptationParams, robust_update, saturate
+from .composite import (
+    filtered_features,
+    model_acceleration,
+    prediction_error,
+    state_size,
+    stop_filters,
+)
 from .interface import ControlOutput, ReferenceSample, VehicleState
 from .rbf import RBFNetwork, rbf_features
 from .thrust_vector import specific_thrust, thrust_and_attitude
@@ -143,11 +150,11 @@ class ControllerParams:
 INPUT_BOUND = 1e6
 """Largest magnitude accepted in any state or reference component (m, m/s, rad/s, m/s²)."""
 
-# Per-vehicle parameter table (B, 9, 6) read by the kernels: rows of six (x, y, z, φ, θ, ψ) …
-_K, _C1, _C2, _PHI, _RATE, _BOUND, _MISC, _ADAPT, _BIAS_RATE = range(9)
+# Per-vehicle parameter table (B, 10, 6) read by the kernels: rows of six (x, y, z, φ, θ, ψ) …
+_K, _C1, _C2, _PHI, _RATE, _BOUND, _MISC, _ADAPT, _BIAS_RATE, _PREDICTION = range(10)
 # … and the columns of rows _MISC and _ADAPT.
 _TILT_KP, _TILT_KD, _MAX_TILT, _MIN_COS, _SIGMA, _DEAD_ZONE = range(6)
-_LEAKAGE, _LEAK_START = range(2)
+_LEAKAGE, _LEAK_START, _FILTER, _FILTER_ORDER = range(4)
 # The controller's vehicle model (9,), shared by the batch.
 _MASS, _J, _U1_MAX, _ARM, _RHO, _F_MIN, _F_MAX = 0, 1, 4, 5, 6, 7, 8
 # Columns of the packed output (B, 29) (ControlOutput's float fields are views into it) and of
@@ -192,6 +199,12 @@ class AdaptiveSlidingModeController:
             if not 0.0 < p.adaptation.leak_start <= 1.0:
                 raise ValueError(f"adaptation.leak_start: {p.adaptation.leak_start}; allowed: "
                                  "(0, 1]")
+            if p.adaptation.prediction_filter_order not in (1, 2, 3, 4):
+                raise ValueError("adaptation.prediction_filter_order: "
+                                 f"{p.adaptation.prediction_filter_order!r}; allowed: 1, 2, 3, 4")
+            if not p.adaptation.prediction_filter_radps > 0.0:
+                raise ValueError("adaptation.prediction_filter_radps: "
+                                 f"{p.adaptation.prediction_filter_radps}; allowed: > 0")
         for p in params[1:]:
             if (p.formulation, p.rbf, p.vehicle) != (first.formulation, first.rbf, first.vehicle):
                 raise ValueError("AdaptiveSlidingModeController: formulation, rbf and vehicle "
@@ -212,6 +225,8 @@ class AdaptiveSlidingModeController:
                             or (first.rbf.bias and np.any(self._table[:, _BIAS_RATE] > 0.0)))
         self._max_dt = min(p.max_dt_s for p in params)
         self._weights = np.zeros((len(params), self.network.n_features, 6))
+        self._filters = np.zeros((len(params), state_size(
+            self.network.n_features, max(p.adaptation.prediction_filter_order for p in params))))
         self.adapting = True
         """False holds λ̂ (the estimate is still applied): frozen adaptation."""
         self._last_t: float | None = None
@@ -240,14 +255,18 @@ class AdaptiveSlidingModeController:
         return len(self.params)
 
     def reset(self) -> None:
-        """Zero the weights λ̂ and forget the time base."""
+        """Zero the weights λ̂, stop the prediction filters and forget the time base."""
         self._weights[:] = 0.0
+        self._filters[:] = 0.0
         self._last_t = None
 
     def take_adaptation_from(self, other: AdaptiveSlidingModeController) -> None:
-        """Continue from ``other``'s weights and time base (a live retune keeps what was
-        learned). Raises ValueError when the networks differ in shape."""
+        """Continue from ``other``'s weights, prediction filters and time base (a live retune
+        keeps what was learned; filters of another order restart from rest). Raises
+        ValueError when the networks differ in shape."""
         self.weights = other.weights
+        if other._filters.shape == self._filters.shape:
+            self._filters = other._filters.copy()
         self.adapting = other.adapting
         self._last_t = other._last_t
 
@@ -265,7 +284,7 @@ class AdaptiveSlidingModeController:
                   state.angular_velocity_radps, reference.position_m, reference.velocity_mps,
                   reference.acceleration_mps2, reference.yaw_rad, reference.yaw_rate_radps,
                   self._table, self._model, self._centres, self._scale, self._offset,
-                  self._exponent_gain, self._weights, dt_adapt, out, flags)
+                  self._exponent_gain, self._weights, self._filters, dt_adapt, out, flags)
         return ControlOutput(
             thrust_n=out[_THRUST_VIEW],
             torque_nm=out[_TORQUE_VIEW],
@@ -281,18 +300,21 @@ class AdaptiveSlidingModeController:
 
 
 def _parameter_table(params: list[ControllerParams]) -> np.ndarray:
-    """The per-vehicle parameter table (B, 9, 6) of the kernels (rows ``_K`` …
-    ``_BIAS_RATE``)."""
-    table = np.zeros((len(params), 9, 6))
+    """The per-vehicle parameter table (B, 10, 6) of the kernels (rows ``_K`` …
+    ``_PREDICTION``)."""
+    table = np.zeros((len(params), 10, 6))
     for row, p in zip(table, params):
         a = p.adaptation
         row[_K], row[_C1], row[_C2] = p.surface_slope, p.reaching_gain, p.switching_gain
         row[_PHI], row[_BOUND] = p.boundary_layer, a.weight_bound
         row[_RATE] = a.rate if p.adaptive else 0.0
         row[_BIAS_RATE] = a.bias_rate if p.adaptive else 0.0
+        row[_PREDICTION] = a.prediction_weight
         row[_MISC] = (p.tilt_kp, p.tilt_kd, p.max_tilt_rad, p.min_tilt_cos,
                       a.sigma_modification, float(a.dead_zone))
         row[_ADAPT, _LEAKAGE], row[_ADAPT, _LEAK_START] = LEAKAGES.index(a.leakage), a.leak_start
+        row[_ADAPT, _FILTER] = a.prediction_filter_radps
+        row[_ADAPT, _FILTER_ORDER] = a.prediction_filter_order
     return table
 
 
@@ -302,19 +324,24 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
               velocity_ref: np.ndarray, acceleration_ref: np.ndarray, yaw_ref: np.ndarray,
               yaw_rate_ref: np.ndarray, table: np.ndarray, model: np.ndarray,
               centres: np.ndarray, scale: np.ndarray, offset: np.ndarray, exponent_gain: float,
-              weights: np.ndarray, dt_adapt_s: float, out: np.ndarray, flags: np.ndarray) -> None:
+              weights: np.ndarray, filters: np.ndarray, dt_adapt_s: float, out: np.ndarray,
+              flags: np.ndarray) -> None:
     """One ASMC step of B vehicles: :func:`guard_inputs`, :func:`asmc_law`, then (where
-    ``dt_adapt_s`` > 0 and the inputs were valid) :func:`~.adaptation.robust_update`.
+    ``dt_adapt_s`` > 0 and the inputs were valid) :func:`~.composite.prediction_error` and
+    :func:`~.adaptation.robust_update` (elsewhere the prediction filters stop), and
+    :func:`~.composite.model_acceleration` of the new command.
 
     Args:
         cascaded: formulation ``cascaded`` (else ``paper``).
         position … angular_velocity: the state (B, 3), (B, 3), (B, 4) q_wxyz, (B, 3)
             (:class:`~.interface.VehicleState`); position_ref … yaw_rate_ref: the reference
             (B, 3) × 3, (B,), (B,) (:class:`~.interface.ReferenceSample`). Read only.
-        table: (B, 9, 6) per-vehicle parameters; model: (9,) the vehicle model.
+        table: (B, 10, 6) per-vehicle parameters; model: (9,) the vehicle model.
         centres, scale, offset, exponent_gain: the RBF network (:func:`~.rbf.rbf_features`;
             ``weights`` has one row more than ``centres`` with the bias neuron).
-        weights: λ̂ (B, F, 6), updated in place; dt_adapt_s: adaptation step [s] (0: none).
+        weights: λ̂ (B, F, 6), updated in place; filters: (B, :func:`~.composite.state_size`) the
+            prediction filters (:mod:`.composite`), updated in place; dt_adapt_s: adaptation
+            step [s] (0: none).
         out: (B, 29) written with the outputs; flags: (B, 2) with saturated, guarded.
 
     Raises:
@@ -329,6 +356,7 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
         raise ValueError("AdaptiveSlidingModeController: every input needs one row per vehicle")
     x, r = np.empty(13), np.empty(11)
     features, xi = np.empty(weights.shape[1]), np.empty(centres.shape[1])
+    error = np.empty(6)
     for b in range(n):
         for i in range(3):
             x[i], x[3 + i], x[10 + i] = position[b, i], velocity[b, i], angular_velocity[b, i]
@@ -343,11 +371,22 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
                                       exponent_gain, weights[b], xi, features, out[b])
         flags[b, _SATURATED] = saturated
         flags[b, _GUARDED] = guarded or not valid
+        state = filters[b]
         if dt_adapt_s > 0.0 and valid:
+            # xi[:6] holds the measured velocities and Euler rates (the network input)
+            order = int(g[_ADAPT, _FILTER_ORDER])
+            prediction_error(state, xi, features, weights[b], g[_ADAPT, _FILTER], order,
+                             dt_adapt_s, error)
             robust_update(weights[b], features, out[b, _SURFACE:], g[_RATE], g[_MISC, _SIGMA],
                           g[_BOUND], g[_MISC, _DEAD_ZONE] > 0.5, g[_PHI], dt_adapt_s,
                           int(g[_ADAPT, _LEAKAGE]), g[_ADAPT, _LEAK_START],
-                          weights.shape[1] > centres.shape[0], g[_BIAS_RATE])
+                          weights.shape[1] > centres.shape[0], g[_BIAS_RATE],
+                          filtered_features(state, features.shape[0], order), error,
+                          g[_PREDICTION])
+        else:
+            stop_filters(state)
+        model_acceleration(state, x[6:10], model[_MASS], model[_J:_U1_MAX], model[_ARM],
+                           model[_RHO], out[b, _ROTORS:_QUAT])
 
 
 @kernel
@@ -388,7 +427,7 @@ def asmc_law(cascaded: bool, x: np.ndarray, r: np.ndarray, g: np.ndarray, model:
     """The law of the module docstring for one vehicle (valid inputs).
 
     Args:
-        cascaded: formulation; x: state (13,); r: reference (11,); g: parameters (9, 6);
+        cascaded: formulation; x: state (13,); r: reference (11,); g: parameters (10, 6);
         model: vehicle model (9,); centres … exponent_gain: the network; weights: λ̂ (F, 6);
         xi: (d,) and features: (F,) scratch, ``features`` left holding H(ξ);
         out: (29,) written with the outputs.
