@@ -163,3 +163,30 @@ def test_a_live_retune_keeps_the_filters_of_the_same_order_and_restarts_another(
     assert same._filters is not running._filters
     assert other._filters[0, 0] == 0.0  # stopped: the next step starts it from rest
     np.testing.assert_array_equal(other.weights, running.weights)
+
+
+def test_after_a_gap_longer_than_max_dt_the_prediction_restarts_instead_of_fusing_a_spike():
+    """An odometry outage longer than ``max_dt_s``: the velocity change across it is not an
+    acceleration over the clipped adaptation step, so the filters restart (ε = 0 on that step)
+    and the κ controller's weights move exactly as the κ = 0 law's would."""
+    shipped = ControllerParams(formulation="cascaded")
+
+    def controller(kappa: float) -> AdaptiveSlidingModeController:
+        return AdaptiveSlidingModeController([replace(shipped, adaptation=replace(
+            shipped.adaptation, prediction_weight=(kappa,) * 3 + (0.0,) * 3))])
+
+    def state(vz: float) -> VehicleState:
+        return VehicleState(np.array([[0.0, 0.0, 1.0]]), np.array([[0.0, 0.0, vz]]),
+                            np.array([[1.0, 0.0, 0.0, 0.0]]), np.zeros((1, 3)))
+
+    reference = ReferenceSample(np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 3)), np.zeros((1, 3)),
+                                np.zeros(1), np.zeros(1))
+    composite = controller(10.0)
+    for k in range(20):
+        composite.update(0.01 * k, state(0.001 * k), reference)
+    plain = controller(0.0)
+    plain.take_adaptation_from(composite)
+    gap_s = 4.0 * shipped.max_dt_s
+    for c in (composite, plain):
+        c.update(0.19 + gap_s, state(0.5), reference)
+    np.testing.assert_array_equal(composite.weights, plain.weights)

@@ -273,10 +273,14 @@ class AdaptiveSlidingModeController:
     def update(self, t_s: float, state: VehicleState, reference: ReferenceSample) -> ControlOutput:
         """One ASMC step (see the module docstring for the law and :func:`guard_inputs` for
         invalid inputs). The adaptation integrates the time since the previous call (none on
-        the first call, at most ``max_dt_s``), unless frozen (:attr:`adapting`)."""
+        the first call, at most ``max_dt_s``), unless frozen (:attr:`adapting`); after a longer
+        gap the prediction filters restart from rest."""
         dt = 0.0 if self._last_t is None else t_s - self._last_t
         self._last_t = t_s
         dt_adapt = min(dt, self._max_dt) if dt > 0.0 and self.adapting and self._active else 0.0
+        if dt > self._max_dt:  # a gap the prediction filters cannot span: restart from rest
+            for filters in self._filters:
+                stop_filters(filters)
         b = len(self.params)
         out = np.empty((b, _N_OUT))
         flags = np.empty((b, 2), dtype=np.bool_)
