@@ -94,7 +94,9 @@ def candidates() -> dict[str, ControllerParams]:
     for kappa, radps, order, rate, bias_xy in (
             (1.0, 5.0, 1, 6.0, 0.0), (10.0, 20.0, 1, 6.0, 6.0), (10.0, 20.0, 2, 6.0, 6.0),
             (10.0, 30.0, 2, 6.0, 6.0), (10.0, 30.0, 3, 6.0, 0.0), (10.0, 30.0, 3, 6.0, 6.0),
-            (5.0, 30.0, 3, 12.0, 6.0), (5.0, 40.0, 3, 12.0, 6.0), (10.0, 40.0, 4, 6.0, 6.0)):
+            (5.0, 30.0, 3, 12.0, 6.0), (5.0, 40.0, 3, 12.0, 6.0), (2.5, 35.0, 3, 24.0, 6.0),
+            (10.0, 40.0, 4, 6.0, 6.0), (1.25, 30.0, 3, 48.0, 3.0), (1.25, 30.0, 3, 48.0, 6.0),
+            (1.0, 30.0, 3, 64.0, 3.0)):
         name = f"composite {kappa:g} s W{order} {radps:g} rad/s gamma {rate:g}"
         table[name + (f" + bias x/y {bias_xy:g}" if bias_xy else "")] = composite(
             kappa, radps, order, rate, bias_xy)
@@ -182,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{mean(name, 'mass-0.8', 'z') * 1e3:.1f} / {mean(name, 'mass-1.2', 'z') * 1e3:.1f}"
               f" | {wx * 1e3:.1f} / {wy * 1e3:.1f} | {1 - wx / smc_x:+.0%} / {1 - wy / smc_y:+.0%}"
               f" | {wx / ox:.2f} / {wy / oy:.2f} | "
-              + " / ".join(f"{mean(name, 'wall-dip', f'r_{k}'):.2f}" for k in "xyz")
+              + " / ".join(f"{mean(name, 'wall-dip', f'r_{k}'):.3f}" for k in "xyz")
               + f" | {failed} |")
     return 0
 

@@ -60,11 +60,13 @@ def _cascade(signal: np.ndarray, alpha: float, order: int, start: np.ndarray) ->
     return out
 
 
-@pytest.mark.parametrize("order", [1, 2, 3, 4])
-def test_prediction_error_is_the_filtered_model_mismatch(order: int) -> None:
-    """Velocities integrated from commands a_m and a disturbance D(t), v_{k+1} = v_k +
-    dt (a_m,k + D_k): the kernel's ε is λ̂ᵀ W[H] − W[D] exactly (W the cascade, from rest) —
-    the model part of the measured acceleration cancels whatever the commands were."""
+@pytest.mark.parametrize(("order", "motor_s"), [(1, 0.0), (2, 0.0), (3, 0.0), (4, 0.0),
+                                               (3, 0.03)])
+def test_prediction_error_is_the_filtered_model_mismatch(order: int, motor_s: float) -> None:
+    """Velocities integrated from commands a_m passed through the motors' first-order lag
+    (time constant ``motor_s``, none at 0) and a disturbance D(t), v_{k+1} = v_k +
+    dt (a_acting,k + D_k): the kernel's ε is λ̂ᵀ W[H] − W[D] exactly (W the cascade, from
+    rest) — the model part of the measured acceleration cancels whatever the commands were."""
     rng = np.random.default_rng(order)
     dt, radps, steps = 0.002, 20.0, 600
     alpha = 1.0 - np.exp(-radps * dt)
@@ -73,19 +75,25 @@ def test_prediction_error_is_the_filtered_model_mismatch(order: int) -> None:
     weights = rng.normal(0.0, 1.0, (N_FEATURES, 6))
     state = np.zeros(state_size(N_FEATURES, order))
     velocity, error = rng.normal(0.0, 0.5, 6), np.empty(6)
-    prediction_error(state, velocity, features[0], weights, radps, order, dt, error)
-    np.testing.assert_array_equal(error, 0.0)  # a start from rest
-    errors, commands = [], []
-    for k in range(1, steps):
-        rotors = rng.uniform(1.0, 3.0, 4)
+
+    def command() -> np.ndarray:
         quat = quat_normalize(np.array([1.0, *rng.normal(0.0, 0.05, 3)]))
         model_acceleration(state, quat, VEHICLE.mass_kg, np.asarray(VEHICLE.inertia_kgm2),
-                           VEHICLE.arm_length_m, VEHICLE.moment_ratio_m, rotors)
-        command = _last_command(state).copy()
-        velocity = velocity + dt * (command + disturbance[k])
-        prediction_error(state, velocity, features[k], weights, radps, order, dt, error)
+                           VEHICLE.arm_length_m, VEHICLE.moment_ratio_m,
+                           rng.uniform(1.0, 3.0, 4))
+        return _last_command(state).copy()
+
+    acting = command()  # the motors have settled on the command before the start
+    prediction_error(state, velocity, features[0], weights, radps, order, motor_s, dt, error)
+    np.testing.assert_array_equal(error, 0.0)  # a start from rest
+    lag = 1.0 - np.exp(-dt / motor_s) if motor_s > 0.0 else 1.0
+    errors = []
+    for k in range(1, steps):
+        acting = acting + lag * (command() - acting)
+        velocity = velocity + dt * (acting + disturbance[k])
+        prediction_error(state, velocity, features[k], weights, radps, order, motor_s, dt,
+                         error)
         errors.append(error.copy())
-        commands.append(command)
     expected = (_cascade(features[1:], alpha, order, np.zeros(N_FEATURES)) @ weights
                 - _cascade(disturbance[1:], alpha, order, np.zeros(6)))
     np.testing.assert_allclose(np.array(errors), expected, rtol=1e-9, atol=1e-9)
@@ -95,11 +103,11 @@ def test_a_stopped_filter_restarts_from_rest() -> None:
     state = np.zeros(state_size(N_FEATURES, 2))
     error = np.empty(6)
     weights, features = np.ones((N_FEATURES, 6)), np.ones(N_FEATURES)
-    prediction_error(state, np.zeros(6), features, weights, 10.0, 2, 0.01, error)
-    prediction_error(state, np.ones(6), features, weights, 10.0, 2, 0.01, error)
+    prediction_error(state, np.zeros(6), features, weights, 10.0, 2, 0.03, 0.01, error)
+    prediction_error(state, np.ones(6), features, weights, 10.0, 2, 0.03, 0.01, error)
     assert np.all(error != 0.0)
     stop_filters(state)
-    prediction_error(state, np.full(6, 5.0), features, weights, 10.0, 2, 0.01, error)
+    prediction_error(state, np.full(6, 5.0), features, weights, 10.0, 2, 0.03, 0.01, error)
     np.testing.assert_array_equal(error, 0.0)  # no step from the velocity jump is fused
 
 

@@ -155,8 +155,8 @@ _K, _C1, _C2, _PHI, _RATE, _BOUND, _MISC, _ADAPT, _BIAS_RATE, _PREDICTION = rang
 # … and the columns of rows _MISC and _ADAPT.
 _TILT_KP, _TILT_KD, _MAX_TILT, _MIN_COS, _SIGMA, _DEAD_ZONE = range(6)
 _LEAKAGE, _LEAK_START, _FILTER, _FILTER_ORDER = range(4)
-# The controller's vehicle model (9,), shared by the batch.
-_MASS, _J, _U1_MAX, _ARM, _RHO, _F_MIN, _F_MAX = 0, 1, 4, 5, 6, 7, 8
+# The controller's vehicle model (10,), shared by the batch.
+_MASS, _J, _U1_MAX, _ARM, _RHO, _F_MIN, _F_MAX, _MOTOR_TAU = 0, 1, 4, 5, 6, 7, 8, 9
 # Columns of the packed output (B, 29) (ControlOutput's float fields are views into it) and of
 # the flags (B, 2).
 _THRUST, _TORQUE, _ROTORS, _QUAT, _EULER_REF, _SLACK, _ESTIMATE, _SURFACE, _N_OUT = (
@@ -219,7 +219,7 @@ class AdaptiveSlidingModeController:
         v = first.vehicle
         self._model = np.array([v.mass_kg, *v.inertia_kgm2, 4.0 * v.rotor_thrust_max_n / v.mass_kg,
                                 v.arm_length_m, v.moment_ratio_m, v.rotor_thrust_min_n,
-                                v.rotor_thrust_max_n], dtype=float)
+                                v.rotor_thrust_max_n, v.motor_time_constant_s], dtype=float)
         self._table = _parameter_table(params)
         self._active = bool(np.any(self._table[:, _RATE] > 0.0)
                             or (first.rbf.bias and np.any(self._table[:, _BIAS_RATE] > 0.0)))
@@ -340,7 +340,7 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
         position … angular_velocity: the state (B, 3), (B, 3), (B, 4) q_wxyz, (B, 3)
             (:class:`~.interface.VehicleState`); position_ref … yaw_rate_ref: the reference
             (B, 3) × 3, (B,), (B,) (:class:`~.interface.ReferenceSample`). Read only.
-        table: (B, 10, 6) per-vehicle parameters; model: (9,) the vehicle model.
+        table: (B, 10, 6) per-vehicle parameters; model: (10,) the vehicle model.
         centres, scale, offset, exponent_gain: the RBF network (:func:`~.rbf.rbf_features`;
             ``weights`` has one row more than ``centres`` with the bias neuron).
         weights: λ̂ (B, F, 6), updated in place; filters: (B, :func:`~.composite.state_size`) the
@@ -380,7 +380,7 @@ def asmc_step(cascaded: bool, position: np.ndarray, velocity: np.ndarray,
             # xi[:6] holds the measured velocities and Euler rates (the network input)
             order = int(g[_ADAPT, _FILTER_ORDER])
             prediction_error(state, xi, features, weights[b], g[_ADAPT, _FILTER], order,
-                             dt_adapt_s, error)
+                             model[_MOTOR_TAU], dt_adapt_s, error)
             robust_update(weights[b], features, out[b, _SURFACE:], g[_RATE], g[_MISC, _SIGMA],
                           g[_BOUND], g[_MISC, _DEAD_ZONE] > 0.5, g[_PHI], dt_adapt_s,
                           int(g[_ADAPT, _LEAKAGE]), g[_ADAPT, _LEAK_START],
@@ -432,7 +432,7 @@ def asmc_law(cascaded: bool, x: np.ndarray, r: np.ndarray, g: np.ndarray, model:
 
     Args:
         cascaded: formulation; x: state (13,); r: reference (11,); g: parameters (10, 6);
-        model: vehicle model (9,); centres … exponent_gain: the network; weights: λ̂ (F, 6);
+        model: vehicle model (10,); centres … exponent_gain: the network; weights: λ̂ (F, 6);
         xi: (d,) and features: (F,) scratch, ``features`` left holding H(ξ);
         out: (29,) written with the outputs.
 

@@ -8,10 +8,14 @@ adaptive control of robot manipulators", Automatica 25(4), 1989; Slotine & Li, *
 Nonlinear Control*, 1991, §8.8; M. O'Connell et al., "Neural-Fly", Science Robotics 7, 2022,
 uses the same filtered prediction error for its learned basis):
 
-* ``W[ẋ]``, the filtered acceleration without a derivative: the increment of the filtered
-  velocity ``W[ẋ]`` itself — ``p W(p)`` is proper;
-* ``Δ_f = W[ẋ] − W[a_m]``, ``a_m`` the model acceleration of the command that acted
-  (:func:`model_acceleration`);
+* ``W[ẍ]``, the filtered acceleration without differentiating a measurement: the increment
+  over dt of the filtered velocity ``W[ẋ]`` (``p W(p)`` is proper);
+* ``Δ_f = W[ẍ] − W[a_m]``, ``a_m`` the model acceleration of the command that acted
+  (:func:`model_acceleration`), passed through the motors' first-order lag of the
+  controller's vehicle model (``vehicle.motor_time_constant_s``; the command the rotors
+  actually produce — without it the 30 ms of the default motors, and any odometry latency on
+  top, make ε lead the measurement and the prediction term destabilises z: measured in
+  docs/control-law.md);
 * ``H_f = W[H]`` and the prediction error ``ε = λ̂ᵀ H_f − Δ_f`` (≈ ``−λ̃ᵀ H_f`` for slowly
   varying weights).
 
@@ -28,14 +32,15 @@ n = 1, rolls it off as 1/ω for n = 2 and 1/ω² for n = 3 (the choice is measur
 docs/control-law.md, "Composite adaptation").
 
 Discrete filters (step dt), each stage ``y ← y + α (u − y)``, ``α = 1 − e^{−λ_f dt}``, for
-ẋ, a_m and H alike; ``W[ẋ]`` is the last stage's velocity increment over dt (being linear and
-time-invariant, the cascade commutes with the increment, so ``W[ẋ] − W[a_m]`` is exactly
+ẋ, a_m and H alike; ``W[ẍ]`` is the last stage's velocity increment over dt (being linear and
+time-invariant, the cascade commutes with the increment, so ``W[ẍ] − W[a_m]`` is exactly
 ``W[Δ]`` for velocities integrated from a_m + Δ — ``test/test_composite.py``). The filters
 start from rest — every velocity stage at ẋ, ``W[a_m] = 0``, ``H_f = 0`` — whenever the
 adaptation (re)starts, so the prediction term grows from zero instead of fusing a step.
 
-Filter state, one row per vehicle: the running flag, the last command's a_m (6), then per
-stage ẋ (6), a_m (6) and H (F): :func:`state_size` columns.
+Filter state, one row per vehicle: the running flag, the last command's a_m (6), the lagged
+a_m acting on the vehicle (6), then per stage ẋ (6), a_m (6) and H (F): :func:`state_size`
+columns.
 """
 
 from __future__ import annotations
@@ -48,7 +53,7 @@ from ..jit import kernel
 from ..rotations import rotation_matrix
 from ..vehicle import GRAVITY_MPS2
 
-_RUNNING, _MODEL_LAST, STATE_COLUMNS = 0, 1, 7
+_RUNNING, _MODEL_LAST, _MODEL_ACTING, STATE_COLUMNS = 0, 1, 7, 13
 """Columns of a vehicle's filter state before its filter stages (module docstring)."""
 
 
@@ -79,8 +84,8 @@ def model_acceleration(state: np.ndarray, orientation: np.ndarray, mass_kg: floa
 
 @kernel
 def prediction_error(state: np.ndarray, rates: np.ndarray, features: np.ndarray,
-                     weights: np.ndarray, filter_radps: float, order: int, dt_s: float,
-                     error: np.ndarray) -> None:
+                     weights: np.ndarray, filter_radps: float, order: int,
+                     motor_time_constant_s: float, dt_s: float, error: np.ndarray) -> None:
     """Advance the filters by ``dt_s`` [s] and write ``ε = λ̂ᵀ H_f − Δ_f`` (6,) into ``error``
     (module docstring); on a stopped filter (``state[0] == 0``) start it from rest instead and
     write ε = 0.
@@ -89,12 +94,15 @@ def prediction_error(state: np.ndarray, rates: np.ndarray, features: np.ndarray,
         state: one vehicle's filter state (:func:`state_size`), updated in place;
         rates: (6,) measured ẋ, ẏ, ż [m/s], φ̇, θ̇, ψ̇ [rad/s] (the network's velocity input);
         features: H (F,) of this step; weights: λ̂ (F, 6); filter_radps: λ_f [rad/s];
-        order: number of first-order stages n of W.
+        order: number of first-order stages n of W; motor_time_constant_s: the motors' lag
+            between the command and the acting a_m [s] (0: none).
     """
     n_features = features.shape[0]
     stage = 12 + n_features  # per stage: ẋ (6), a_m (6), H (F)
     if state[_RUNNING] == 0.0:
         state[_RUNNING] = 1.0
+        for j in range(6):
+            state[_MODEL_ACTING + j] = state[_MODEL_LAST + j]
         for k in range(order):
             base = STATE_COLUMNS + k * stage
             for j in range(6):
@@ -103,6 +111,9 @@ def prediction_error(state: np.ndarray, rates: np.ndarray, features: np.ndarray,
                 state[base + 12 + i] = 0.0
         return
     alpha = 1.0 - math.exp(-filter_radps * dt_s)
+    lag = 1.0 - math.exp(-dt_s / motor_time_constant_s) if motor_time_constant_s > 0.0 else 1.0
+    for j in range(6):
+        state[_MODEL_ACTING + j] += lag * (state[_MODEL_LAST + j] - state[_MODEL_ACTING + j])
     last = STATE_COLUMNS + (order - 1) * stage
     increment = np.empty(6)
     for k in range(order):
@@ -110,7 +121,7 @@ def prediction_error(state: np.ndarray, rates: np.ndarray, features: np.ndarray,
         previous = base - stage
         for j in range(6):
             velocity_in = rates[j] if k == 0 else state[previous + j]
-            model_in = state[_MODEL_LAST + j] if k == 0 else state[previous + 6 + j]
+            model_in = state[_MODEL_ACTING + j] if k == 0 else state[previous + 6 + j]
             increment[j] = alpha * (velocity_in - state[base + j])
             state[base + j] += increment[j]
             state[base + 6 + j] += alpha * (model_in - state[base + 6 + j])
