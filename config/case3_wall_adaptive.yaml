@@ -32,11 +32,16 @@ controller:
     # the paper: 40 Gaussian neurons on the velocity; plus a bias neuron (an integral of S)
     rbf: {n_neurons: 40, input: velocity, bias: true}
     adaptation:
-      rate: [6.0, 6.0, 6.0, 10.0, 10.0, 2.0] # gamma per axis (x, y, z, roll, pitch, yaw)
-      bias_rate: [0.0, 0.0, 6.0, 0.0, 0.0, 0.0]  # the bias neuron's gamma (z: mass, thrust)
+      rate: [40.0, 40.0, 40.0, 10.0, 10.0, 2.0] # gamma per axis (x, y, z, roll, pitch, yaw)
+      bias_rate: [3.0, 3.0, 6.0, 0.0, 0.0, 0.0]  # the bias neuron's gamma
       leakage: e_modification              # leak -sigma |S| gamma w: bounded, no steady bias
       sigma_modification: 0.25             # docs/control-law.md, "Adaptation law"
       weight_bound: [20.0, 20.0, 20.0, 100.0, 100.0, 50.0]
+      # composite adaptation: also descend the prediction error of the measured acceleration,
+      # filtered by (40/(p + 40))^4 (docs/control-law.md, "Composite adaptation")
+      prediction_weight: [1.5, 1.5, 1.5, 0.0, 0.0, 0.0]   # kappa [s]; 0 = tracking error only
+      prediction_filter_radps: 40.0
+      prediction_filter_order: 4
     reference:
       kind: periodic_dip                      # up-and-down z, dips into ground effect every 15 s
       periodic_dip: {z_low_m: 0.25, z_high_m: 1.25, period_s: 15.0}

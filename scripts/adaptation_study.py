@@ -62,7 +62,8 @@ def candidates() -> dict[str, ControllerParams]:
     (σ-modification 0.05, no bias neuron) and the candidates, each a change of it."""
     shipped = controllers()["asmc-cascaded"].params
     base = replace(_adapt(shipped, leakage="sigma", sigma_modification=0.05,
-                          bias_rate=(0.0,) * 6), rbf=replace(shipped.rbf, bias=False))
+                          rate=(6.0, 6.0, 6.0, 10.0, 10.0, 2.0), bias_rate=(0.0,) * 6,
+                          prediction_weight=(0.0,) * 6), rbf=replace(shipped.rbf, bias=False))
 
     def biased(rates: tuple[float, ...], sigma_e: float) -> ControllerParams:
         return replace(_adapt(base, leakage="e_modification", sigma_modification=sigma_e,
@@ -96,7 +97,7 @@ def candidates() -> dict[str, ControllerParams]:
             (10.0, 30.0, 2, 6.0, 6.0), (10.0, 30.0, 3, 6.0, 0.0), (10.0, 30.0, 3, 6.0, 6.0),
             (5.0, 30.0, 3, 12.0, 6.0), (5.0, 40.0, 3, 12.0, 6.0), (2.5, 35.0, 3, 24.0, 6.0),
             (10.0, 40.0, 4, 6.0, 6.0), (1.25, 30.0, 3, 48.0, 3.0), (1.25, 30.0, 3, 48.0, 6.0),
-            (1.0, 30.0, 3, 64.0, 3.0)):
+            (1.0, 30.0, 3, 64.0, 3.0), (1.5, 40.0, 4, 40.0, 3.0)):
         name = f"composite {kappa:g} s W{order} {radps:g} rad/s gamma {rate:g}"
         table[name + (f" + bias x/y {bias_xy:g}" if bias_xy else "")] = composite(
             kappa, radps, order, rate, bias_xy)

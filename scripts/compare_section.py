@@ -134,8 +134,10 @@ def _growth_sentence(doc: dict) -> str:
             f"({failed[CANDIDATE]} failed flights), of `{BASELINE}` {_growth(doc, BASELINE)} "
             f"({failed[BASELINE]}), of the non-adaptive `smc` {_growth(doc, 'smc')} "
             f"({failed['smc']}); {verdict}. A constant weight error is what the bias neuron "
-            "(an integral of S on z) and the e-modification (a leak that fades with |S|, so no "
-            "steady bias) are for — docs/control-law.md, \"Adaptation law\".")
+            "(an integral of S), the e-modification (a leak that fades with |S|, so no steady "
+            "bias) and the composite term (the mass error shows directly in the measured "
+            "acceleration) are for — docs/control-law.md, \"Adaptation law\" and \"Composite "
+            "adaptation\".")
 
 
 def _dropout_outcome(doc: dict, name: str) -> str:
@@ -157,6 +159,9 @@ def _observations(doc: dict) -> list[str]:
     leak_text = (f"σ-modification (σγ = {leak:.2g} 1/s on x, y, z)" if law.leakage == "sigma"
                  else f"{law.leakage.replace('_', '-')} (σγ|S| = {leak:.2g} 1/s per m/s of "
                  "|S| on x, y, z)")
+    composite_text = (f"; composite term κ = {law.prediction_weight[0]:g} s, W = "
+                      f"({law.prediction_filter_radps:g}/(p + {law.prediction_filter_radps:g}))"
+                      f"^{law.prediction_filter_order}" if law.prediction_weight[0] > 0.0 else "")
     lines = [
         "* The `wall-dip` rows of `smc` and `asmc-cascaded` are the flights of cases 2 and 3 "
         "of the experiment above in the `cascaded` formulation, `asmc-paper` those of case 3 "
@@ -164,7 +169,8 @@ def _observations(doc: dict) -> list[str]:
         f"* Warm start: over the {len(warm)} scenarios where both flew, the RMS error of "
         f"`asmc-cascaded-warm` differs from the cold start's by {100 * min(warm):+.1f} % … "
         f"{100 * max(warm):+.1f} % (median {100 * sorted(warm)[len(warm) // 2]:+.1f} %). The "
-        f"update law (γ = {law.rate[0]:g} on x, y, z; leak: {leak_text}) moves the weights to "
+        f"update law (γ = {law.rate[0]:g} on x, y, z; leak: {leak_text}{composite_text}) moves "
+        "the weights to "
         "what the flight needs within seconds, so mostly the first seconds differ; the short "
         "take-off/landing shows it most (z "
         f"{_mm(landing[CANDIDATE]['error_1norm']['z'])} → "

@@ -196,15 +196,18 @@ def test_lemma2_estimate_converges_to_constant_disturbance(formulation):
 
 @pytest.mark.parametrize("formulation", ["paper", "cascaded"])
 def test_shipped_robust_law_leaves_no_steady_error_under_a_constant_disturbance(formulation):
-    """The adaptation-quality issue: the shipped law (e-modification, bias neuron, projection:
-    bounded) reaches the Lemma-2 setting's steady state with |e| < 1 mm on every axis it
-    controls, where the σ-modification (σ = 0.05, the law before) keeps a bias of > 10 mm."""
+    """The adaptation-quality issue: the shipped law (e-modification, bias neuron, composite
+    term, projection: bounded) reaches the Lemma-2 setting's steady state with |e| < 1 mm on
+    every axis it controls, where the law before (σ-modification σ = 0.05, γ = 6, no bias
+    neuron, no composite term) keeps a bias of > 10 mm."""
     force = (0.3, -0.2, 1.0) if formulation == "cascaded" else (0.0, 0.0, 1.0)
     plant = replace(QUIET, constant_force_world_n=force,
                     constant_torque_body_nm=(0.01, -0.01, 0.005))
     shipped = ControllerParams(adaptive=True)
-    sigma = replace(shipped, adaptation=replace(shipped.adaptation, leakage="sigma",
-                                                sigma_modification=0.05))
+    before = AdaptationParams(rate=(6.0, 6.0, 6.0, 10.0, 10.0, 2.0), leakage="sigma",
+                              sigma_modification=0.05, bias_rate=(0.0,) * 6,
+                              prediction_weight=(0.0,) * 6)
+    sigma = replace(shipped, adaptation=before)  # its bias neuron, at rate 0, stays 0
     result = simulate_batch([_hover_flight(formulation, 1, plant, shipped, "shipped"),
                              _hover_flight(formulation, 1, plant, sigma, "sigma")], 60.0)
     axes = slice(0, 3) if formulation == "cascaded" else slice(2, 3)

@@ -66,16 +66,16 @@ class AdaptationParams:
         prediction_filter_order: n of ``W(p) = (λ_f/(p + λ_f))ⁿ``, 1…4.
     """
 
-    rate: tuple[float, ...] = (6.0, 6.0, 6.0, 10.0, 10.0, 2.0)
+    rate: tuple[float, ...] = (40.0, 40.0, 40.0, 10.0, 10.0, 2.0)
     sigma_modification: float = 0.25
     weight_bound: tuple[float, ...] = (20.0, 20.0, 20.0, 100.0, 100.0, 50.0)
     dead_zone: bool = False
     leakage: str = "e_modification"
     leak_start: float = 0.5
-    bias_rate: tuple[float, ...] = (0.0, 0.0, 6.0, 0.0, 0.0, 0.0)
-    prediction_weight: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    prediction_filter_radps: float = 10.0
-    prediction_filter_order: int = 2
+    bias_rate: tuple[float, ...] = (3.0, 3.0, 6.0, 0.0, 0.0, 0.0)
+    prediction_weight: tuple[float, ...] = (1.5, 1.5, 1.5, 0.0, 0.0, 0.0)
+    prediction_filter_radps: float = 40.0
+    prediction_filter_order: int = 4
 
 
 LEAKAGES = ("sigma", "switching_sigma", "e_modification", "layer_sigma")

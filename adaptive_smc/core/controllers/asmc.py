@@ -313,7 +313,7 @@ def _parameter_table(params: list[ControllerParams]) -> np.ndarray:
         row[_PHI], row[_BOUND] = p.boundary_layer, a.weight_bound
         row[_RATE] = a.rate if p.adaptive else 0.0
         row[_BIAS_RATE] = a.bias_rate if p.adaptive else 0.0
-        row[_PREDICTION] = a.prediction_weight
+        row[_PREDICTION] = a.prediction_weight if p.adaptive else 0.0
         row[_MISC] = (p.tilt_kp, p.tilt_kd, p.max_tilt_rad, p.min_tilt_cos,
                       a.sigma_modification, float(a.dead_zone))
         row[_ADAPT, _LEAKAGE], row[_ADAPT, _LEAK_START] = LEAKAGES.index(a.leakage), a.leak_start
