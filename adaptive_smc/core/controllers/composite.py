@@ -112,27 +112,25 @@ def prediction_error(state: np.ndarray, rates: np.ndarray, features: np.ndarray,
         return
     alpha = 1.0 - math.exp(-filter_radps * dt_s)
     lag = 1.0 - math.exp(-dt_s / motor_time_constant_s) if motor_time_constant_s > 0.0 else 1.0
-    for j in range(6):
-        state[_MODEL_ACTING + j] += lag * (state[_MODEL_LAST + j] - state[_MODEL_ACTING + j])
     last = STATE_COLUMNS + (order - 1) * stage
-    increment = np.empty(6)
     for k in range(order):
         base = STATE_COLUMNS + k * stage
-        previous = base - stage
-        for j in range(6):
-            velocity_in = rates[j] if k == 0 else state[previous + j]
-            model_in = state[_MODEL_ACTING + j] if k == 0 else state[previous + 6 + j]
-            increment[j] = alpha * (velocity_in - state[base + j])
-            state[base + j] += increment[j]
-            state[base + 6 + j] += alpha * (model_in - state[base + 6 + j])
         for i in range(n_features):
-            feature_in = features[i] if k == 0 else state[previous + 12 + i]
+            feature_in = features[i] if k == 0 else state[base - stage + 12 + i]
             state[base + 12 + i] += alpha * (feature_in - state[base + 12 + i])
     for j in range(6):
+        state[_MODEL_ACTING + j] += lag * (state[_MODEL_LAST + j] - state[_MODEL_ACTING + j])
+        velocity_in, model_in, increment = rates[j], state[_MODEL_ACTING + j], 0.0
+        for k in range(order):
+            base = STATE_COLUMNS + k * stage
+            increment = alpha * (velocity_in - state[base + j])
+            state[base + j] += increment
+            state[base + 6 + j] += alpha * (model_in - state[base + 6 + j])
+            velocity_in, model_in = state[base + j], state[base + 6 + j]
         predicted = 0.0
         for i in range(n_features):
             predicted += weights[i, j] * state[last + 12 + i]
-        error[j] = predicted - (increment[j] / dt_s - state[last + 6 + j])
+        error[j] = predicted - (increment / dt_s - state[last + 6 + j])
 
 
 @kernel
