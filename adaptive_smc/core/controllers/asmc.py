@@ -3,7 +3,9 @@
 State ``x = [x, y, z, φ, θ, ψ]`` (world ENU position, ZYX Euler angles), error ``e = x − x_r``,
 sliding surface ``S = ė + K e`` (Eq. (15)), Gaussian-RBF disturbance estimate ``Δ̂ = λ̂ᵀH``
 (Eq. (20)–(22)), update ``λ̂̇ = γ H Sᵀ`` (Eq. (24)) with robust modifications
-(:mod:`.adaptation`). Corrections to the printed equations (``docs/control-law.md``):
+(:mod:`.adaptation`) and a composite term from the prediction error of the measured
+acceleration (:mod:`.composite`, ``adaptation.prediction_weight``). Corrections to the
+printed equations (``docs/control-law.md``):
 
 1. Eq. (23) omits ``−K ė``. With ``S = ė + K e`` the control must be
    ``U = G⁻¹[−f − λ̂ᵀH + ẍ_r − K ė − C1 S − C2 sat(S/Φ)]``; only then is
