@@ -547,6 +547,43 @@ def test_plant_holds_t0_until_the_recorder_has_matched_every_publisher_it_sees(
     assert plant.alive(), plant.describe()
 
 
+def test_recorder_match_waits_for_the_topics_asked_for_and_only_those(
+        ros_client: RosClient) -> None:
+    """:class:`RecorderMatch` (the plant's and the SITL Vicon's start gate): not caught up
+    before a report, nor while the report says fewer matched publishers than the graph shows
+    on a topic asked for, nor for a topic the report lacks; caught up on the asked-for topics
+    once they are matched, whatever the other topics say; nothing to wait for without a
+    report topic."""
+    from diagnostic_msgs.msg import KeyValue
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from std_msgs.msg import String
+
+    from adaptive_smc.nodes.recorder_match import RecorderMatch
+
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    status = ros_client.publisher(DiagnosticStatus, "match_test/matched", latched)
+    ros_client.publisher(String, "match_test/odom")
+    ros_client.publisher(String, "match_test/other")
+    node = ros_client.node
+    wait_until(lambda: node.count_publishers("/match_test/odom") == 1, 10.0, "own publisher")
+    gate = RecorderMatch(node, "match_test/matched")
+    assert not gate.caught_up(["/match_test/odom"])  # no report yet
+
+    def report(odom: int, other: int) -> None:
+        status.publish(DiagnosticStatus(name="recorder", values=[
+            KeyValue(key="/match_test/odom", value=str(odom)),
+            KeyValue(key="/match_test/other", value=str(other))]))
+
+    report(0, 0)
+    wait_until(lambda: gate._matched is not None, 10.0, "the report")
+    assert not gate.caught_up(["match_test/odom"])
+    report(1, 0)
+    wait_until(lambda: gate.caught_up(["match_test/odom"]), 10.0, "odom matched")
+    assert not gate.caught_up()  # every reported topic: /match_test/other is not matched yet
+    assert not gate.caught_up(["match_test/odom", "match_test/unrecorded"])
+    assert RecorderMatch(node, "").caught_up()
+
+
 def test_recorder_reports_the_publishers_matched_to_its_subscriptions(
         node_launcher: NodeLauncher, ros_client: RosClient, tmp_path: Path) -> None:
     """``recorder/matched_publishers``: 0 for a recorded topic nobody publishes, 1 once a

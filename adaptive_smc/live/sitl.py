@@ -42,7 +42,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..bag.topics import DIAGNOSTICS_TOPIC, INFO_TOPIC
+from ..bag.topics import DIAGNOSTICS_TOPIC, INFO_TOPIC, MATCHED_TOPIC
 from ..resources import config_dir
 from .fly import ros_environment
 
@@ -360,7 +360,7 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
     if on_mocap:
         processes["vicon"] = _start(
             [sys.executable, "-m", "adaptive_smc.live.vicon_node", "--ros-args", "-p",
-             f"autopilot:={autopilot.name}",
+             f"autopilot:={autopilot.name}", "-p", f"start.recorder_status:={MATCHED_TOPIC}",
              *(vicon_args or [])], env, run_dir,
             logs / "vicon.log")
     processes["controller"] = _node(

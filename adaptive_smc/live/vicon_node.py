@@ -27,7 +27,11 @@ Parameters: ``autopilot`` (``ardupilot`` / ``px4``), ``url``, ``rate_hz``, ``lat
 ``position_noise_m``, ``attitude_noise_rad``, ``velocity_noise_mps``,
 ``angular_velocity_noise_radps``, ``truth_rate_hz``, ``estimator_rate_hz``,
 ``smoothing_time_constant_s``, ``seed``, ``dropout.after_mission_s``, ``dropout.duration_s``
-(the dropout starts once ``controller/state`` reports the mission that far in).
+(the dropout starts once ``controller/state`` reports the mission that far in),
+``start.recorder_status`` (a recorder's ``recorder/matched_publishers``: the first capture
+waits until it reports ``odom`` and ``vicon/truth`` matched, so the bag loses none of them —
+:mod:`adaptive_smc.nodes.recorder_match`; at most ``start.timeout_s``, then it captures anyway
+with a warning; ``''`` = no recorder to wait for).
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ from rclpy.node import Node
 
 from ..bag.topics import BODY_FRAME, WORLD_FRAME
 from ..nodes.conversions import time_msg
+from ..nodes.recorder_match import RecorderMatch
 from ..nodes.runner import run
 from .estimator_status import STATUS_MESSAGES, estimator_values
 from .ground_truth import (
@@ -121,6 +126,11 @@ class ViconNode(Node):
         self._estimator_pub = self.create_publisher(DiagnosticStatus, "vicon/estimator", 50)
         self._state_pub = self.create_publisher(DiagnosticStatus, "vicon/state", 10)
         self.create_subscription(DiagnosticStatus, "controller/state", self._on_controller, 10)
+        self._recorder = RecorderMatch(
+            self, str(self.declare_parameter("start.recorder_status", "").value))
+        self._hold_until = time.monotonic() + float(
+            self.declare_parameter("start.timeout_s", 30.0).value)
+        self._held = self._recorder.enabled
         self.create_timer(1.0 / self.model.rate_hz, self._capture)
         self.create_timer(0.5, self._publish_state)
         self._running = True
@@ -238,7 +248,21 @@ class ViconNode(Node):
                     return truth, position + truth.velocity_enu_mps * (t_s - t_sample)
         return None
 
+    def _released(self) -> bool:
+        """The first capture may go out: the recorder has matched ``odom`` and ``vicon/truth``
+        (or the wait timed out); stays released."""
+        if self._held and (self._recorder.caught_up([self._odom_pub.topic_name,
+                                                     self._truth_pub.topic_name])
+                           or time.monotonic() > self._hold_until):
+            self._held = False
+            if not self._recorder.caught_up([self._odom_pub.topic_name]):
+                self.get_logger().warning("start: the recorder did not match odom in time; "
+                                          "capturing anyway")
+        return not self._held
+
     def _capture(self) -> None:
+        if not self._released():
+            return
         now_ns = self.get_clock().now().nanoseconds
         stamp_ns = now_ns - int(self.model.latency_s * 1e9)
         found = self._truth_at(stamp_ns * 1e-9)

@@ -46,7 +46,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
@@ -58,6 +58,7 @@ from ..mavlink.double.runner import DoubleStepper, create_double
 from ..params.schema import ParameterError, ParamSpec
 from ..params.vehicle_double import PLANT_NODE_SCHEMA
 from .conversions import accel_msg, odometry_msg, stamp_ns, time_msg
+from .recorder_match import RecorderMatch
 from .ros_params import SchemaParameters, declare
 from .runner import run
 
@@ -107,7 +108,6 @@ class PlantNode(Node):
         self._start_subscribers = int(extra["start.odom_subscribers"])
         self._start_timeout = float(extra["start.timeout_s"])
         recorder_status = str(extra["start.recorder_status"])
-        self._recorder_matched: dict[str, int] | None = None
         mavlink = extra["command.source"] == "mavlink"
         if mavlink and self._sim:
             raise ParameterError("command.source: mavlink needs clock.mode wall (the autopilot "
@@ -130,11 +130,7 @@ class PlantNode(Node):
         if self._stepper is None:
             self.create_subscription(WrenchStamped, "cmd/wrench", self._on_wrench, 10)
         self.create_service(Trigger, "~/reset", self._on_reset)
-        if recorder_status:
-            self.create_subscription(
-                DiagnosticStatus, recorder_status, self._on_recorder_matched,
-                QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self._wait_for_recorder = bool(recorder_status)
+        self._recorder = RecorderMatch(self, recorder_status)
         self.create_timer(1.0, self._publish_diagnostics)
         self._running = True
         self._thread = threading.Thread(target=self._loop, name="plant-physics", daemon=True)
@@ -208,25 +204,6 @@ class PlantNode(Node):
         response.message = f"new flight, seed {self._seed}"
         return response
 
-    def _on_recorder_matched(self, msg: DiagnosticStatus) -> None:
-        matched = {}
-        for kv in msg.values:
-            try:
-                matched[kv.key] = int(kv.value)
-            except ValueError:
-                continue
-        self._recorder_matched = matched
-
-    def _recorder_caught_up(self) -> bool:
-        """The recorder (``start.recorder_status``) has matched every publisher of its topics
-        that this node sees in the graph (its own included): nothing sent from now on is lost
-        to the bag. True without a recorder to wait for."""
-        if not self._wait_for_recorder:
-            return True
-        matched = self._recorder_matched
-        return matched is not None and all(
-            count >= self.count_publishers(topic) for topic, count in matched.items())
-
     def _wait_for_peers(self) -> None:
         """Hold at t = 0 until the configured subscribers (and, in lockstep, the controller)
         are discovered and, with ``start.recorder_status``, the recorder has matched their
@@ -234,7 +211,7 @@ class PlantNode(Node):
         deadline = time.monotonic() + self._start_timeout
         while self._running and time.monotonic() < deadline:
             enough = (self.count_subscribers("odom") >= self._start_subscribers
-                      and self._recorder_caught_up())
+                      and self._recorder.caught_up())
             if enough and (not self._lockstep or self.count_publishers("cmd/wrench") > 0):
                 # The graph shows a subscription before DDS has matched its reader to our
                 # writer; samples sent in between are lost to it (best-effort odom).
