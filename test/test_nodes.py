@@ -371,9 +371,12 @@ def test_failsafe_when_odometry_stops_and_recovery(node_launcher: NodeLauncher,
                               start=cut["/diagnostics"])
     assert diagnostic_values(status)["failsafe"] == "True", status
     assert "failsafe" in status.message
-    odom_after = set(logs["odom"].stamps(cut["odom"]))
+    # Failsafe commands are stamped by the controller's clock, control commands by the odometry
+    # they answer — also odometry from before the cut whose answer arrived after it (seen in CI
+    # on a slow machine: a control command with 0.32 N·m counted as a failsafe one).
+    odom_seen = set(logs["odom"].stamps())
     failsafe = logs["cmd/wrench"].wait_for(
-        10, start=cut["cmd/wrench"], where=lambda m: stamp_ns(m.header.stamp) not in odom_after)
+        10, start=cut["cmd/wrench"], where=lambda m: stamp_ns(m.header.stamp) not in odom_seen)
     for msg in failsafe:
         assert 0.0 < msg.wrench.force.z <= hover + 1e-9, (msg.wrench.force.z, hover)
         assert (msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z) == (0, 0, 0)
