@@ -35,6 +35,8 @@ class ScriptedAutopilot:
         self.base_mode = 1
         self.command_results: dict[int, int | None] = {}
         self.params: dict[str, float] = {}
+        self.param_types: dict[str, int] = {}
+        """MAV_PARAM_TYPE per name in PARAM_VALUE answers (default 6, INT32)."""
         self.received: dict[str, list] = defaultdict(list)
         self.heartbeats = True
         self.timesync_clock_ns = None
@@ -84,8 +86,8 @@ class ScriptedAutopilot:
                 self.params[name] = msg.param_value
                 self.send("param_value", name.encode(), msg.param_value, 6, 1, 0)
             elif kind == "PARAM_REQUEST_READ" and msg.param_id in self.params:
-                self.send("param_value", msg.param_id.encode(), self.params[msg.param_id], 6, 1,
-                          0)
+                self.send("param_value", msg.param_id.encode(), self.params[msg.param_id],
+                          self.param_types.get(msg.param_id, 6), 1, 0)
 
     def messages(self, kind: str) -> list:
         """The ``kind`` messages received so far."""

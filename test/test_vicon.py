@@ -5,6 +5,11 @@ the EKF status decoding and the autopilot parameter set-ups."""
 from __future__ import annotations
 
 import math
+import os
+import struct
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +17,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from adaptive_smc.analysis.sitl_metrics import truth_at
+from adaptive_smc.live.autopilot_params import ParameterCheck, decoded_value, parameter_file
 from adaptive_smc.live.estimator_status import estimator_values
 from adaptive_smc.live.ground_truth import (
     GeodeticOrigin,
@@ -21,7 +27,12 @@ from adaptive_smc.live.ground_truth import (
     truth_state,
     where,
 )
-from adaptive_smc.live.sitl import AUTOPILOTS, params_files, px4_param_environment
+from adaptive_smc.live.sitl import (
+    AUTOPILOTS,
+    PX4_RC_PARAMS,
+    params_files,
+    write_px4_rc_params,
+)
 from adaptive_smc.live.vicon import Dropout, ViconModel, measure
 from adaptive_smc.resources import config_dir
 
@@ -123,17 +134,40 @@ def test_estimator_status_flags_say_whether_the_mocap_is_fused(flags, fusing):
 
 
 def test_px4_mocap_parameters_turn_gps_off_and_vision_on():
-    env = px4_param_environment(config_dir() / "mavlink" / "sitl_px4_mocap.params")
-    assert env["PX4_PARAM_SENS_EN_GPSSIM"] == "0" and env["PX4_PARAM_SYS_HAS_GPS"] == "0"
-    assert env["PX4_PARAM_EKF2_GPS_CTRL"] == "0" and env["PX4_PARAM_EKF2_HGT_REF"] == "3"
-    assert int(env["PX4_PARAM_EKF2_EV_CTRL"]) & 0b1011 == 0b1011
+    values = parameter_file(config_dir() / "mavlink" / "sitl_px4_mocap.params")
+    assert values["SENS_EN_GPSSIM"] == "0" and values["SYS_HAS_GPS"] == "0"
+    assert values["EKF2_GPS_CTRL"] == "0" and values["EKF2_HGT_REF"] == "3"
+    assert int(values["EKF2_EV_CTRL"]) & 0b1011 == 0b1011
 
 
 def test_px4_parameter_file_refuses_a_malformed_line(tmp_path: Path):
     bad = tmp_path / "bad.params"
     bad.write_text("EKF2_EV_CTRL 11 12\n", encoding="utf-8")
     with pytest.raises(ValueError, match="NAME VALUE"):
-        px4_param_environment(bad)
+        parameter_file(bad)
+
+
+def test_px4_parameters_reach_its_startup_script_through_path(tmp_path: Path):
+    """PX4 v1.15.4 ignores PX4_PARAM_* (its rcS has no such loop): the mocap runs flew on GPS
+    and barometer until the parameters went through rcS's ``. px4-rc.params`` PATH hook. The
+    script written here, sourced by a POSIX shell with its directory first in PATH the way
+    rcS sources it, runs ``param set`` for each parameter, in the file's order."""
+    etc = tmp_path / "etc" / "init.d-posix"
+    etc.mkdir(parents=True)
+    (etc / PX4_RC_PARAMS).write_text("# the build's own, empty\n", encoding="utf-8")
+    log = tmp_path / "set.log"
+    fake_param = tmp_path / "bin" / "param"
+    fake_param.parent.mkdir()
+    fake_param.write_text(f"#!/bin/sh\necho \"$@\" >> {log}\n", encoding="utf-8")
+    fake_param.chmod(0o755)
+    params = config_dir() / "mavlink" / "sitl_px4_mocap.params"
+    scripts = write_px4_rc_params(params, tmp_path / "px4_params")
+    path = os.pathsep.join((str(fake_param.parent), str(scripts), os.environ["PATH"], str(etc)))
+    subprocess.run(["sh", "-c", f". {PX4_RC_PARAMS}"], env=dict(os.environ, PATH=path),
+                   check=True)
+    expected = [f"set {name} {value}" for name, value in parameter_file(params).items()]
+    assert log.read_text(encoding="utf-8").splitlines() == expected
+    assert "set EKF2_GPS_CTRL 0" in expected
 
 
 def test_ardupilot_boots_with_the_mocap_parameters_after_its_own_defaults(tmp_path: Path):
@@ -231,3 +265,75 @@ def test_a_backlog_is_read_in_one_go_for_the_caller_to_keep_the_newest_truth():
     got = ViconNode._pending(_Queue(backlog), ["SIM_STATE"])
     assert [m.lat_int for m in got] == [473977000 + k for k in range(5)]
     assert ViconNode._pending(_Queue([]), ["SIM_STATE"]) == []
+
+
+def test_parameter_values_decode_px4_integers_bytewise_and_ardupilot_by_value():
+    px4_seven = struct.unpack("<f", struct.pack("<i", 7))[0]  # what PX4 puts on the wire
+    assert decoded_value(px4_seven, 6, "px4") == 7.0
+    assert decoded_value(0.01, 9, "px4") == pytest.approx(0.01)
+    assert decoded_value(7.0, 6, "ardupilot") == 7.0
+
+
+def test_parameter_check_names_mismatches_then_unanswered_names():
+    check = ParameterCheck({"EKF2_GPS_CTRL": "0", "EKF2_HGT_REF": "3", "EKF2_EVP_NOISE": "0.01"})
+    assert check.pending() == ["EKF2_GPS_CTRL", "EKF2_HGT_REF", "EKF2_EVP_NOISE"]
+    check.answer("EKF2_HGT_REF", 3.0)
+    check.answer("EKF2_EVP_NOISE", float(np.float32(0.01)))  # the 24-bit float is equal
+    check.answer("OTHER", 1.0)
+    values = check.values()
+    assert values["params_confirmed"] == "2" and values["params_mismatch"] == ""
+    assert ParameterCheck.problem(values) == "autopilot parameters never confirmed: EKF2_GPS_CTRL"
+    check.answer("EKF2_GPS_CTRL", 7.0)
+    assert ParameterCheck.problem(check.values()) == \
+        "autopilot parameters not in effect: EKF2_GPS_CTRL = 7 (expected 0)"
+
+
+def test_parameter_file_names_the_line_and_refuses_a_non_number(tmp_path: Path):
+    bad = tmp_path / "bad.params"
+    bad.write_text("# fine\nEKF2_EV_CTRL eleven\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=r"bad.params:2: EKF2_EV_CTRL: value 'eleven'"):
+        parameter_file(bad)
+
+
+@pytest.mark.ros
+@pytest.mark.mavlink
+def test_vicon_reads_the_autopilot_parameters_back_and_reports_one_not_in_effect(
+        node_launcher, ros_client, tmp_path: Path):
+    """The Vicon process asks a (scripted, PX4-speaking) autopilot for every parameter of the
+    set-up over real MAVLink once the truth flows, decodes PX4's byte-wise integers, and
+    reports in ``vicon/state`` the one whose value the autopilot did not take — what the PX4
+    v1.15.4 runs needed (their GPS-off parameters were silently ignored)."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from mavlink_endpoint import ScriptedAutopilot
+    from ros_harness import diagnostic_values, wait_until
+
+    from adaptive_smc.live.fly import free_loopback_port
+
+    expected = tmp_path / "mocap.params"
+    expected.write_text("EKF2_GPS_CTRL 0\nEKF2_HGT_REF 3   # vision\nEKF2_EVP_NOISE 0.01\n",
+                        encoding="utf-8")
+    port = free_loopback_port()
+    node_launcher.start_command("vicon", [
+        sys.executable, "-m", "adaptive_smc.live.vicon_node", "--ros-args", "-p",
+        "autopilot:=px4", "-p", f"url:=udpin:127.0.0.1:{port}", "-p",
+        f"expect_params:={expected}"])
+    states = ros_client.subscribe(DiagnosticStatus, "vicon/state")
+    autopilot = ScriptedAutopilot(f"udpout:127.0.0.1:{port}")
+    as_int32 = {name: struct.unpack("<f", struct.pack("<i", value))[0]
+                for name, value in (("EKF2_GPS_CTRL", 7), ("EKF2_HGT_REF", 3))}
+    autopilot.params.update(as_int32, EKF2_EVP_NOISE=0.01)
+    autopilot.param_types["EKF2_EVP_NOISE"] = 9  # REAL32
+    try:
+        def reported():
+            autopilot.send("hil_state_quaternion", int(time.monotonic() * 1e6), [1, 0, 0, 0],
+                           0, 0, 0, 473977000, 85456000, 488000, 0, 0, 0, 0, 0, 0, 0, 0)
+            values = [diagnostic_values(m) for m in states.messages()]
+            return next((v for v in values if v.get("params_mismatch")), None)
+        values = wait_until(reported, 20.0, "a params_mismatch in vicon/state")
+        assert values["params_mismatch"] == "EKF2_GPS_CTRL = 7 (expected 0)"
+        assert values["params_expected"] == "3" and values["params_confirmed"] == "2"
+        assert values["params_pending"] == ""
+        names = {m.param_id for m in autopilot.messages("PARAM_REQUEST_READ")}
+        assert names == {"EKF2_GPS_CTRL", "EKF2_HGT_REF", "EKF2_EVP_NOISE"}
+    finally:
+        autopilot.close()

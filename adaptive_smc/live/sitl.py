@@ -44,6 +44,7 @@ from pathlib import Path
 
 from ..bag.topics import DIAGNOSTICS_TOPIC, INFO_TOPIC, MATCHED_TOPIC
 from ..resources import config_dir
+from .autopilot_params import ParameterCheck, parameter_file
 from .fly import ros_environment
 
 CONTROLLERS = ("asmc", "autopilot")
@@ -136,29 +137,37 @@ def px4_etc_dir(binary: Path) -> Path | None:
     return None
 
 
-def px4_param_environment(params: Path) -> dict[str, str]:
-    """``PX4_PARAM_<NAME>`` = value for each ``NAME VALUE`` line of a PX4 parameter file
-    (``#`` starts a comment): PX4's etc/init.d-posix/rcS sets those after the airframe."""
-    env = {}
-    for line in params.read_text(encoding="utf-8").splitlines():
-        fields = line.split("#", 1)[0].split()
-        if not fields:
-            continue
-        if len(fields) != 2:
-            raise ValueError(f"{params}: expected 'NAME VALUE', got {line!r}")
-        env[f"PX4_PARAM_{fields[0]}"] = fields[1]
-    return env
+PX4_RC_PARAMS = "px4-rc.params"
+"""The script PX4's etc/init.d-posix/rcS sources ("user defined params for instances can be
+in PATH") after the airframe's defaults and before the simulator starts; PX4 finds it in
+``PATH`` (its own ``bin/`` first, the build's ``etc/init.d-posix`` with an empty one last).
+The same hook in every PX4 release since 1.11: the ``PX4_PARAM_<NAME>`` environment variables
+used before exist only in releases after 1.15, and v1.15.4 silently ignored them (the
+mocap runs then flew on GPS + barometer)."""
+
+
+def write_px4_rc_params(params: Path, directory: Path) -> Path:
+    """``directory/px4-rc.params``: one ``param set NAME VALUE`` per line of ``params``
+    (:func:`.autopilot_params.parameter_file`); returns ``directory``, to be put in front of
+    PX4's ``PATH``."""
+    directory.mkdir(parents=True, exist_ok=True)
+    lines = [f"# written by adaptive_smc.live.sitl from {params}"]
+    lines += [f"param set {name} {value}" for name, value in parameter_file(params).items()]
+    (directory / PX4_RC_PARAMS).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return directory
 
 
 def _px4_command(binary: Path, workdir: Path, params: Path | None
                  ) -> tuple[list[str], dict[str, str]]:
-    """PX4 SITL with the SIH simulator, quadrotor airframe 10040, daemon mode; ``params`` as
-    ``PX4_PARAM_*`` (:func:`px4_param_environment`)."""
+    """PX4 SITL with the SIH simulator, quadrotor airframe 10040, daemon mode; ``params``
+    through a ``px4-rc.params`` in ``workdir/../px4_params`` (:data:`PX4_RC_PARAMS`)."""
     etc = px4_etc_dir(binary)
-    return ([str(binary), "-d", "-w", str(workdir), str(etc)],
-            {"PX4_SYS_AUTOSTART": "10040", "PX4_SIM_MODEL": "sihsim_quadx",
-             "PX4_SIMULATOR": "sihsim",
-             **(px4_param_environment(params) if params is not None else {})})
+    env = {"PX4_SYS_AUTOSTART": "10040", "PX4_SIM_MODEL": "sihsim_quadx",
+           "PX4_SIMULATOR": "sihsim"}
+    if params is not None:
+        scripts = write_px4_rc_params(params, workdir.parent / "px4_params")
+        env["PATH"] = os.pathsep.join((str(scripts), os.environ.get("PATH", os.defpath)))
+    return [str(binary), "-d", "-w", str(workdir), str(etc)], env
 
 
 AUTOPILOTS: dict[str, SitlAutopilot] = {
@@ -196,6 +205,7 @@ class RunOutcome:
     engagement: str = ""
     left_running: list[str] = field(default_factory=list)
     bag: Path | None = None
+    autopilot_params: dict[str, str] = field(default_factory=dict)
 
 
 def _start(argv: list[str], env: dict[str, str], cwd: Path, log: Path) -> subprocess.Popen:
@@ -267,7 +277,7 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
 
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
     outcome = RunOutcome()
-    latest: dict[str, dict[str, str]] = {"vehicle": {}, "controller": {}}
+    latest: dict[str, dict[str, str]] = {"vehicle": {}, "controller": {}, "vicon": {}}
     rclpy.init(args=[])
     try:
         node = rclpy.create_node("adaptive_smc_sitl")
@@ -277,6 +287,8 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
                                  lambda m: latest.__setitem__("vehicle", _state_values(m)), 10)
         node.create_subscription(DiagnosticStatus, "controller/state",
                                  lambda m: latest.__setitem__("controller", _state_values(m)), 10)
+        node.create_subscription(DiagnosticStatus, "vicon/state",
+                                 lambda m: latest.__setitem__("vicon", _state_values(m)), 10)
         next_info = 0.0
         while time.monotonic() < deadline_s:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -291,8 +303,16 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
                 progress(controller.get("phase", "boot"), vehicle.get("engagement", "boot"))
             if fault is not None:
                 fault(vehicle, controller)
+            outcome.autopilot_params = {k: v for k, v in latest["vicon"].items()
+                                        if k.startswith("params_")}
+            if outcome.autopilot_params.get("params_mismatch") and not outcome.failure:
+                outcome.failure = ParameterCheck.problem(outcome.autopilot_params)
+                deadline_s = min(deadline_s, time.monotonic() + LINGER_S)
+                continue
             if outcome.landed and vehicle.get("armed") == "False":
                 outcome.disarmed = True
+                outcome.failure = outcome.failure or ParameterCheck.problem(
+                    outcome.autopilot_params)
                 return outcome
             if outcome.engagement in ("overridden", "link_lost", "timed_out", "disarmed") \
                     and not outcome.landed and not outcome.failure:
@@ -361,6 +381,7 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
         processes["vicon"] = _start(
             [sys.executable, "-m", "adaptive_smc.live.vicon_node", "--ros-args", "-p",
              f"autopilot:={autopilot.name}", "-p", f"start.recorder_status:={MATCHED_TOPIC}",
+             "-p", f"expect_params:={autopilot_params}",
              *(vicon_args or [])], env, run_dir,
             logs / "vicon.log")
     processes["controller"] = _node(
@@ -431,7 +452,9 @@ def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, 
         entry: dict = {"run": k + 1, "engaged": outcome.engaged, "landed": outcome.landed,
                        "disarmed": outcome.disarmed, "failure": outcome.failure or None,
                        "engagement": outcome.engagement,
-                       "left_running": outcome.left_running}
+                       "left_running": outcome.left_running,
+                       **({"autopilot_params": outcome.autopilot_params}
+                          if outcome.autopilot_params else {})}
         if outcome.bag is not None:
             record = read_records([outcome.bag], workers=1)[0]
             entry.update(phase_metrics(record, plan))

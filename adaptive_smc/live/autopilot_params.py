@@ -1,0 +1,99 @@
+"""The autopilot's own parameters of a SITL set-up: the ``NAME VALUE`` files shipped in
+``config/mavlink/`` (``sitl_ardupilot_mocap.parm``, ``sitl_px4_mocap.params``), and the check
+that the running autopilot really has them.
+
+The check exists because a boot-time parameter mechanism can fail silently: PX4 v1.15.4 has
+no ``PX4_PARAM_<NAME>`` environment loop in its rcS, so the "GPS off" mocap runs flew on GPS
+and barometer with EKF2's defaults while every status flag looked fine. Read-back is the
+MAVLink parameter protocol (https://mavlink.io/en/services/parameter.html): PARAM_REQUEST_READ
+by name, answered by PARAM_VALUE. Integer parameters travel in PARAM_VALUE's float field
+differently per autopilot: PX4 copies the int32's bytes into it (``MAV_PROTOCOL_CAPABILITY_
+PARAM_ENCODE_BYTEWISE``), ArduPilot converts the value (``PARAM_ENCODE_C_CAST``).
+"""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+MAV_PARAM_TYPE_REAL32 = 9
+MAV_PARAM_TYPE_REAL64 = 10
+BYTEWISE_AUTOPILOTS = ("px4",)
+"""Autopilots whose PARAM_VALUE carries an integer's bytes, not its value."""
+
+
+def parameter_file(path: Path) -> dict[str, str]:
+    """Name → value (as written) for each ``NAME VALUE`` line of ``path``; ``#`` starts a
+    comment. A line with other than two fields raises ValueError naming the file and line."""
+    values = {}
+    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+        fields = line.split("#", 1)[0].split()
+        if not fields:
+            continue
+        if len(fields) != 2:
+            raise ValueError(f"{path}:{number}: expected 'NAME VALUE', got {line!r}")
+        try:
+            float(fields[1])
+        except ValueError:
+            raise ValueError(f"{path}:{number}: {fields[0]}: value {fields[1]!r} is not a "
+                             "number") from None
+        values[fields[0]] = fields[1]
+    return values
+
+
+def decoded_value(param_value: float, param_type: int, autopilot: str) -> float:
+    """A PARAM_VALUE's value as a number: an integer type from a byte-wise autopilot (PX4)
+    is the float field's four bytes read as a signed int32."""
+    if autopilot in BYTEWISE_AUTOPILOTS and param_type not in (MAV_PARAM_TYPE_REAL32,
+                                                               MAV_PARAM_TYPE_REAL64):
+        return float(struct.unpack("<i", struct.pack("<f", param_value))[0])
+    return float(param_value)
+
+
+class ParameterCheck:
+    """Which of the expected parameters the autopilot has confirmed, and which differ.
+
+    Args:
+        expected: name → value, as :func:`parameter_file` reads them.
+        tolerance: relative difference still counted equal (the float field holds 24 bits).
+    """
+
+    def __init__(self, expected: dict[str, str], tolerance: float = 1e-6) -> None:
+        self.expected = {name: float(value) for name, value in expected.items()}
+        self.tolerance = tolerance
+        self.actual: dict[str, float] = {}
+
+    def answer(self, name: str, value: float) -> None:
+        """A PARAM_VALUE for ``name`` (decoded); other names are ignored."""
+        if name in self.expected:
+            self.actual[name] = value
+
+    def pending(self) -> list[str]:
+        """Expected names not answered yet, in the file's order."""
+        return [name for name in self.expected if name not in self.actual]
+
+    def mismatches(self) -> list[str]:
+        """``NAME = actual (expected e)`` for every answered parameter that differs."""
+        out = []
+        for name, value in self.actual.items():
+            want = self.expected[name]
+            if abs(value - want) > self.tolerance * max(1.0, abs(want)):
+                out.append(f"{name} = {value:g} (expected {want:g})")
+        return out
+
+    def values(self) -> dict[str, str]:
+        """Key/values for a status message: counts and the mismatches."""
+        return {"params_expected": str(len(self.expected)),
+                "params_confirmed": str(len(self.actual) - len(self.mismatches())),
+                "params_mismatch": "; ".join(self.mismatches()),
+                "params_pending": " ".join(self.pending())}
+
+    @staticmethod
+    def problem(values: dict[str, str]) -> str:
+        """Why the parameters reported in ``values`` (:meth:`values`) are not all in effect,
+        or ``''``: mismatches first, else the names never answered."""
+        if values.get("params_mismatch"):
+            return f"autopilot parameters not in effect: {values['params_mismatch']}"
+        if values.get("params_pending"):
+            return f"autopilot parameters never confirmed: {values['params_pending']}"
+        return ""
