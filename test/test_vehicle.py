@@ -16,6 +16,7 @@ from adaptive_smc.core.vehicle import (
     VehicleParams,
     allocate,
     rotor_thrusts_from_wrench,
+    wrench_components,
     wrench_from_rotor_thrusts,
 )
 
@@ -42,6 +43,14 @@ def test_rotors_to_wrench_to_rotors_round_trip(rotors: tuple[float, ...]) -> Non
     f = np.array(rotors)
     w = wrench_from_rotor_thrusts(VEHICLE, f)
     np.testing.assert_allclose(rotor_thrusts_from_wrench(VEHICLE, w[0], w[1:]), f, atol=1e-9)
+
+
+@given(st.tuples(*[st.floats(0.0, 10.0)] * 4), vehicle_st)
+def test_compiled_wrench_components_are_the_allocation_matrix(rotors: tuple[float, ...],
+                                                              vehicle: VehicleParams) -> None:
+    np.testing.assert_allclose(
+        wrench_components(vehicle.arm_length_m, vehicle.moment_ratio_m, *rotors),
+        vehicle.allocation_matrix @ np.array(rotors), rtol=1e-12, atol=1e-12)
 
 
 def test_closed_form_inverse_equals_matrix_inverse() -> None:

@@ -17,7 +17,12 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from adaptive_smc.analysis.sitl_metrics import truth_at
-from adaptive_smc.live.autopilot_params import ParameterCheck, decoded_value, parameter_file
+from adaptive_smc.live.autopilot_params import (
+    ParameterCheck,
+    decoded_value,
+    merge_parameter_files,
+    parameter_file,
+)
 from adaptive_smc.live.estimator_status import estimator_values
 from adaptive_smc.live.ground_truth import (
     GeodeticOrigin,
@@ -193,6 +198,24 @@ def test_mocap_overlay_is_layered_between_the_shipped_file_and_the_case(tmp_path
     files = params_files(AUTOPILOTS["px4"], case, "truth")
     assert [f.name for f in files] == ["sitl_px4.yaml", "sitl_px4_mocap.yaml", "case.yaml"]
     assert [f.name for f in params_files(AUTOPILOTS["px4"], None, "off")] == ["sitl_px4.yaml"]
+
+
+def test_autopilot_parameters_of_a_run_are_the_base_then_the_mocap_file_merged(tmp_path: Path):
+    px4 = AUTOPILOTS["px4"]
+    assert [f.name for f in px4.autopilot_params_files("off")] == ["sitl_px4.params"]
+    files = px4.autopilot_params_files("truth")
+    assert [f.name for f in files] == ["sitl_px4.params", "sitl_px4_mocap.params"]
+    assert AUTOPILOTS["ardupilot"].autopilot_params_files("off") == []
+    merged = merge_parameter_files(files, tmp_path / "autopilot.params")
+    values = parameter_file(merged)
+    assert values["EKF2_ACC_NOISE"] == "1.0" and values["EKF2_GPS_CTRL"] == "0"
+    assert values == {**parameter_file(files[0]), **parameter_file(files[1])}
+    later = tmp_path / "later.params"
+    later.write_text("EKF2_ACC_NOISE 0.5\n", encoding="utf-8")
+    merged = merge_parameter_files([files[0], later], tmp_path / "again.params")
+    assert parameter_file(merged)["EKF2_ACC_NOISE"] == "0.5"
+    assert "# later.params" in merged.read_text(encoding="utf-8")
+    assert merge_parameter_files([], tmp_path / "none.params") is None
 
 
 def test_truth_is_interpolated_and_not_across_a_gap():

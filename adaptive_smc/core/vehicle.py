@@ -116,6 +116,16 @@ def rotor_thrust_components(arm_length_m: float, moment_ratio_m: float, thrust_n
             quarter - roll - yaw)
 
 
+@kernel
+def wrench_components(arm_length_m: float, moment_ratio_m: float, f1, f2, f3, f4) -> tuple:
+    """Eq. (5), component-wise: ``(T, τ_x, τ_y, τ_z)`` [N, N·m] of the rotor thrusts
+    ``F1 … F4`` [N] (floats or arrays of one broadcast shape; a compiled kernel, the inverse of
+    :func:`rotor_thrust_components`): ``T = ΣF_i``, ``τ_x = l (F2 − F4)``,
+    ``τ_y = l (F3 − F1)``, ``τ_z = ρ (F1 − F2 + F3 − F4)``."""
+    return (f1 + f2 + f3 + f4, arm_length_m * (f2 - f4), arm_length_m * (f3 - f1),
+            moment_ratio_m * (f1 - f2 + f3 - f4))
+
+
 def rotor_thrusts_from_wrench(vehicle: VehicleParams, thrust_n: np.ndarray,
                               torque_nm: np.ndarray) -> np.ndarray:
     """Unclamped inverse of Eq. (5): rotor thrusts ``(..., 4)`` for ``T`` (...,) and ``τ`` (..., 3)

@@ -41,6 +41,19 @@ def parameter_file(path: Path) -> dict[str, str]:
     return values
 
 
+def merge_parameter_files(files: list[Path], out: Path) -> Path | None:
+    """One ``NAME VALUE`` file at ``out`` of ``files`` in order (a later file's value wins,
+    each line says which file it came from); None when ``files`` is empty."""
+    if not files:
+        return None
+    merged: dict[str, tuple[str, Path]] = {}
+    for path in files:
+        merged.update({name: (value, path) for name, value in parameter_file(path).items()})
+    out.write_text("".join(f"{name} {value}  # {path.name}\n"
+                           for name, (value, path) in merged.items()), encoding="utf-8")
+    return out
+
+
 def decoded_value(param_value: float, param_type: int, autopilot: str) -> float:
     """A PARAM_VALUE's value as a number: an integer type from a byte-wise autopilot (PX4)
     is the float field's four bytes read as a signed int32."""

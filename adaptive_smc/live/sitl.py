@@ -44,7 +44,7 @@ from pathlib import Path
 
 from ..bag.topics import DIAGNOSTICS_TOPIC, INFO_TOPIC, MATCHED_TOPIC
 from ..resources import config_dir
-from .autopilot_params import ParameterCheck, parameter_file
+from .autopilot_params import ParameterCheck, merge_parameter_files, parameter_file
 from .fly import ros_environment
 
 CONTROLLERS = ("asmc", "autopilot")
@@ -82,15 +82,22 @@ class SitlAutopilot:
         params_file: the shipped bridge + controller file (``config/mavlink/sitl_<name>.yaml``).
         command: (binary, work dir, autopilot parameter file or None) → (argv, extra
             environment).
-        mocap_autopilot_params: the autopilot's own parameters for ``mocap = truth``
-            (``config/mavlink/``).
+        autopilot_params: the autopilot's own parameters of every run (``config/mavlink/``;
+            ``''``: none beyond the binary's defaults).
+        mocap_autopilot_params: those added for ``mocap = truth`` (later lines win).
     """
 
     name: str
     bridge_url: str
     params_file: str
     command: Callable[[Path, Path, Path | None], tuple[list[str], dict[str, str]]]
+    autopilot_params: str = ""
     mocap_autopilot_params: str = ""
+
+    def autopilot_params_files(self, mocap: str) -> list[Path]:
+        """The autopilot parameter files of a run, in layering order."""
+        names = [self.autopilot_params, self.mocap_autopilot_params if mocap == "truth" else ""]
+        return [config_dir() / "mavlink" / name for name in names if name]
 
     def mocap_params_file(self) -> str:
         """The bridge + controller overlay for ``mocap = truth``."""
@@ -172,9 +179,9 @@ def _px4_command(binary: Path, workdir: Path, params: Path | None
 
 AUTOPILOTS: dict[str, SitlAutopilot] = {
     "ardupilot": SitlAutopilot("ardupilot", "tcp:127.0.0.1:5760", "sitl_ardupilot.yaml",
-                               _ardupilot_command, "sitl_ardupilot_mocap.parm"),
+                               _ardupilot_command, "", "sitl_ardupilot_mocap.parm"),
     "px4": SitlAutopilot("px4", "udpin:127.0.0.1:14540", "sitl_px4.yaml", _px4_command,
-                         "sitl_px4_mocap.params"),
+                         "sitl_px4.params", "sitl_px4_mocap.params"),
 }
 
 
@@ -362,8 +369,8 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
     logs.mkdir()
     env = ros_environment(dict(os.environ, ROS_DOMAIN_ID=str(_domain_id(run_dir))))
     on_mocap = mocap == "truth"
-    autopilot_params = (config_dir() / "mavlink" / autopilot.mocap_autopilot_params
-                        if on_mocap else None)
+    autopilot_params = merge_parameter_files(autopilot.autopilot_params_files(mocap),
+                                             run_dir / "autopilot.params")
     argv, extra = autopilot.command(binary.resolve(), workdir, autopilot_params)
     params = [arg for path in params_files(autopilot, case, mocap)
               for arg in ("--params-file", str(path))]
@@ -381,7 +388,7 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
         processes["vicon"] = _start(
             [sys.executable, "-m", "adaptive_smc.live.vicon_node", "--ros-args", "-p",
              f"autopilot:={autopilot.name}", "-p", f"start.recorder_status:={MATCHED_TOPIC}",
-             "-p", f"expect_params:={autopilot_params}",
+             "-p", f"expect_params:={autopilot_params or ''}",
              *(vicon_args or [])], env, run_dir,
             logs / "vicon.log")
     processes["controller"] = _node(

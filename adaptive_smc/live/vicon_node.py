@@ -270,13 +270,15 @@ class ViconNode(Node):
     def _released(self) -> bool:
         """The first capture may go out: the recorder has matched ``odom`` and ``vicon/truth``
         (or the wait timed out); stays released."""
-        if self._held and (self._recorder.caught_up([self._odom_pub.topic_name,
-                                                     self._truth_pub.topic_name])
-                           or time.monotonic() > self._hold_until):
+        if not self._held:
+            return True
+        matched = self._recorder.caught_up([self._odom_pub.topic_name,
+                                            self._truth_pub.topic_name])
+        if matched or time.monotonic() > self._hold_until:
             self._held = False
-            if not self._recorder.caught_up([self._odom_pub.topic_name]):
-                self.get_logger().warning("start: the recorder did not match odom in time; "
-                                          "capturing anyway")
+            if not matched:
+                self.get_logger().warning("start: the recorder did not match odom and "
+                                          "vicon/truth in time; capturing anyway")
         return not self._held
 
     def _capture(self) -> None:

@@ -51,7 +51,7 @@ import numpy as np
 
 from ..jit import kernel
 from ..rotations import rotation_matrix
-from ..vehicle import GRAVITY_MPS2
+from ..vehicle import GRAVITY_MPS2, wrench_components
 
 _RUNNING, _MODEL_LAST, _MODEL_ACTING, STATE_COLUMNS = 0, 1, 7, 13
 """Columns of a vehicle's filter state before its filter stages (module docstring)."""
@@ -68,18 +68,19 @@ def model_acceleration(state: np.ndarray, orientation: np.ndarray, mass_kg: floa
                        rotors_n: np.ndarray) -> None:
     """Store ``a_m = f + G u`` of a command (Eq. (12), the model without Δ) as the command that
     acts until the next step: ``[(T/m) R e_z − g e_z, τ/J]`` of the rotor thrusts ``rotors_n``
-    (4,) [N] (Eq. (5): T = ΣF_i, τ_x = l (F2 − F4), τ_y = l (F3 − F1),
-    τ_z = ρ (F1 − F2 + F3 − F4)) at attitude ``orientation`` q_wxyz (4,); units m/s², rad/s².
+    (4,) [N] (Eq. (5), :func:`~adaptive_smc.core.vehicle.wrench_components`) at attitude
+    ``orientation`` q_wxyz (4,); units m/s², rad/s².
     """
-    f1, f2, f3, f4 = rotors_n[0], rotors_n[1], rotors_n[2], rotors_n[3]
-    specific = (f1 + f2 + f3 + f4) / mass_kg
+    thrust, tau_x, tau_y, tau_z = wrench_components(arm_length_m, moment_ratio_m, rotors_n[0],
+                                                    rotors_n[1], rotors_n[2], rotors_n[3])
+    specific = thrust / mass_kg
     r = rotation_matrix(orientation[0], orientation[1], orientation[2], orientation[3])
     last = state[_MODEL_LAST:STATE_COLUMNS]
     last[0], last[1] = specific * r[2], specific * r[5]
     last[2] = specific * r[8] - GRAVITY_MPS2
-    last[3] = arm_length_m * (f2 - f4) / inertia_kgm2[0]
-    last[4] = arm_length_m * (f3 - f1) / inertia_kgm2[1]
-    last[5] = moment_ratio_m * (f1 - f2 + f3 - f4) / inertia_kgm2[2]
+    last[3] = tau_x / inertia_kgm2[0]
+    last[4] = tau_y / inertia_kgm2[1]
+    last[5] = tau_z / inertia_kgm2[2]
 
 
 @kernel
