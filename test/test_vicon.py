@@ -20,6 +20,7 @@ from adaptive_smc.analysis.sitl_metrics import truth_at
 from adaptive_smc.live.autopilot_params import (
     ParameterCheck,
     decoded_value,
+    expanded,
     merge_parameter_files,
     parameter_file,
 )
@@ -185,12 +186,13 @@ def test_ardupilot_boots_with_the_mocap_parameters_after_its_own_defaults(tmp_pa
     binary.write_text("", encoding="utf-8")
     spec = AUTOPILOTS["ardupilot"]
     parm = config_dir() / "mavlink" / spec.mocap_autopilot_params
-    argv, _ = spec.command(binary, tmp_path, parm)
-    assert argv[argv.index("--defaults") + 1] == f"{defaults},{parm}"
-    text = parm.read_text(encoding="utf-8")
-    for line in ("GPS1_TYPE 0", "VISO_TYPE 1", "EK3_SRC1_POSXY 6", "EK3_SRC1_POSZ 6",
-                 "EK3_SRC1_YAW 6"):
-        assert line in text
+    argv, _ = spec.command(binary, tmp_path / "sitl", parm)
+    given = tmp_path / "ardupilot_defaults.parm"
+    assert argv[argv.index("--defaults") + 1] == f"{defaults},{given}"
+    lines = given.read_text(encoding="utf-8").splitlines()
+    for line in ("GPS_TYPE 0", "GPS1_TYPE 0", "VISO_TYPE 1", "EK3_SRC1_POSXY 6",
+                 "EK3_SRC1_POSZ 6", "EK3_SRC1_YAW 6"):
+        assert line in lines  # both names of the GPS type: 4.5 knows one, 4.6 the other
 
 
 def test_mocap_overlay_is_layered_between_the_shipped_file_and_the_case(tmp_path: Path):
@@ -309,6 +311,23 @@ def test_parameter_check_names_mismatches_then_unanswered_names():
     check.answer("EKF2_GPS_CTRL", 7.0)
     assert ParameterCheck.problem(check.values()) == \
         "autopilot parameters not in effect: EKF2_GPS_CTRL = 7 (expected 0)"
+
+
+def test_a_parameter_with_two_names_is_confirmed_by_the_one_the_release_has():
+    """ArduPilot 4.5.7 has GPS_TYPE, 4.6 renamed it GPS1_TYPE: the shipped file names both;
+    4.5.7 silently ignored GPS1_TYPE alone, so its "GPS-off" mocap runs had GPS on."""
+    check = ParameterCheck({"GPS_TYPE/GPS1_TYPE": "0", "VISO_TYPE": "1"})
+    assert check.requests() == ["GPS_TYPE", "GPS1_TYPE", "VISO_TYPE"]
+    check.answer("GPS_TYPE", 0.0)  # GPS1_TYPE never answers on 4.5.7
+    check.answer("VISO_TYPE", 1.0)
+    assert check.pending() == [] and check.requests() == []
+    assert check.values()["params_confirmed"] == "2"
+    assert ParameterCheck.problem(check.values()) == ""
+    check.answer("GPS1_TYPE", 1.0)
+    assert ParameterCheck.problem(check.values()) == \
+        "autopilot parameters not in effect: GPS1_TYPE = 1 (expected 0)"
+    assert check.values()["params_confirmed"] == "1"
+    assert expanded({"GPS_TYPE/GPS1_TYPE": "0"}) == [("GPS_TYPE", "0"), ("GPS1_TYPE", "0")]
 
 
 def test_parameter_file_names_the_line_and_refuses_a_non_number(tmp_path: Path):

@@ -63,41 +63,71 @@ def decoded_value(param_value: float, param_type: int, autopilot: str) -> float:
     return float(param_value)
 
 
+ALTERNATIVES = "/"
+"""Separates the names one parameter has in different releases (``GPS_TYPE/GPS1_TYPE``:
+ArduPilot 4.6 renamed GPS_TYPE, and 4.5 ignores GPS1_TYPE in a defaults file silently)."""
+
+
+def names_of(key: str) -> list[str]:
+    """The parameter names a file's key stands for (:data:`ALTERNATIVES`)."""
+    return key.split(ALTERNATIVES)
+
+
+def expanded(values: dict[str, str]) -> list[tuple[str, str]]:
+    """``(name, value)`` for every name of every key, for an autopilot that gets them all and
+    ignores the ones its release does not have."""
+    return [(name, value) for key, value in values.items() for name in names_of(key)]
+
+
 class ParameterCheck:
     """Which of the expected parameters the autopilot has confirmed, and which differ.
 
+    A key with alternative names (:data:`ALTERNATIVES`) is confirmed by any of them answering
+    with the expected value, differs if any answers with another, and is pending while none
+    has answered (a release knows one of the names; the others never answer).
+
     Args:
-        expected: name → value, as :func:`parameter_file` reads them.
+        expected: key → value, as :func:`parameter_file` reads them.
         tolerance: relative difference still counted equal (the float field holds 24 bits).
     """
 
     def __init__(self, expected: dict[str, str], tolerance: float = 1e-6) -> None:
-        self.expected = {name: float(value) for name, value in expected.items()}
+        self.expected = {key: float(value) for key, value in expected.items()}
         self.tolerance = tolerance
         self.actual: dict[str, float] = {}
+        self._key = {name: key for key in self.expected for name in names_of(key)}
 
     def answer(self, name: str, value: float) -> None:
-        """A PARAM_VALUE for ``name`` (decoded); other names are ignored."""
-        if name in self.expected:
+        """A PARAM_VALUE for ``name`` (decoded); names not expected are ignored."""
+        if name in self._key:
             self.actual[name] = value
 
+    def _answered(self, key: str) -> list[str]:
+        return [name for name in names_of(key) if name in self.actual]
+
+    def _differs(self, name: str) -> bool:
+        want = self.expected[self._key[name]]
+        return abs(self.actual[name] - want) > self.tolerance * max(1.0, abs(want))
+
     def pending(self) -> list[str]:
-        """Expected names not answered yet, in the file's order."""
-        return [name for name in self.expected if name not in self.actual]
+        """Expected keys no name of which has answered yet, in the file's order."""
+        return [key for key in self.expected if not self._answered(key)]
+
+    def requests(self) -> list[str]:
+        """The names to ask for: every name of every pending key."""
+        return [name for key in self.pending() for name in names_of(key)]
 
     def mismatches(self) -> list[str]:
-        """``NAME = actual (expected e)`` for every answered parameter that differs."""
-        out = []
-        for name, value in self.actual.items():
-            want = self.expected[name]
-            if abs(value - want) > self.tolerance * max(1.0, abs(want)):
-                out.append(f"{name} = {value:g} (expected {want:g})")
-        return out
+        """``NAME = actual (expected e)`` for every answered name whose value differs."""
+        return [f"{name} = {self.actual[name]:g} (expected {self.expected[self._key[name]]:g})"
+                for name in self.actual if self._differs(name)]
 
     def values(self) -> dict[str, str]:
         """Key/values for a status message: counts and the mismatches."""
+        confirmed = [key for key in self.expected if self._answered(key)
+                     and not any(self._differs(name) for name in self._answered(key))]
         return {"params_expected": str(len(self.expected)),
-                "params_confirmed": str(len(self.actual) - len(self.mismatches())),
+                "params_confirmed": str(len(confirmed)),
                 "params_mismatch": "; ".join(self.mismatches()),
                 "params_pending": " ".join(self.pending())}
 

@@ -44,7 +44,7 @@ from pathlib import Path
 
 from ..bag.topics import DIAGNOSTICS_TOPIC, INFO_TOPIC, MATCHED_TOPIC
 from ..resources import config_dir
-from .autopilot_params import ParameterCheck, merge_parameter_files, parameter_file
+from .autopilot_params import ParameterCheck, expanded, merge_parameter_files, parameter_file
 from .fly import ros_environment
 
 CONTROLLERS = ("asmc", "autopilot")
@@ -128,7 +128,13 @@ def _ardupilot_command(binary: Path, workdir: Path, params: Path | None
                        ) -> tuple[list[str], dict[str, str]]:
     """ArduCopter SITL as ``sim_vehicle.py -v ArduCopter`` starts it: built-in quad model, real
     time, the tree's copter defaults (then ``params``: ``--defaults`` takes a comma-separated
-    list, later files win), loopback only, a fixed home (ETH Zurich, heading north)."""
+    list, later files win; ``params`` goes as ``workdir/../ardupilot_defaults.parm`` with every
+    alternative name on its own line, :func:`.autopilot_params.expanded`), loopback only, a
+    fixed home (ETH Zurich, heading north)."""
+    if params is not None:
+        lines = [f"{name} {value}\n" for name, value in expanded(parameter_file(params))]
+        params = workdir.parent / "ardupilot_defaults.parm"
+        params.write_text("".join(lines), encoding="utf-8")
     defaults = ",".join(str(p) for p in (ardupilot_defaults(binary), params) if p is not None)
     return ([str(binary), "--model", "quad", "--speedup", "1", "--defaults", defaults,
              "--sim-address=127.0.0.1", "-I0", "--home",
@@ -159,7 +165,7 @@ def write_px4_rc_params(params: Path, directory: Path) -> Path:
     PX4's ``PATH``."""
     directory.mkdir(parents=True, exist_ok=True)
     lines = [f"# written by adaptive_smc.live.sitl from {params}"]
-    lines += [f"param set {name} {value}" for name, value in parameter_file(params).items()]
+    lines += [f"param set {name} {value}" for name, value in expanded(parameter_file(params))]
     (directory / PX4_RC_PARAMS).write_text("\n".join(lines) + "\n", encoding="utf-8")
     return directory
 

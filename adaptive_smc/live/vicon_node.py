@@ -194,7 +194,7 @@ class ViconNode(Node):
                 conn.mav.heartbeat_send(6, 8, 0, 0, 0)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
                 self._request_streams(conn, heard, REQUEST_PERIOD_S)
                 if heard.get(truth_name):  # the autopilot is up: ask for what is unconfirmed
-                    for name in self._params.pending():
+                    for name in self._params.requests():
                         conn.mav.param_request_read_send(1, 1, name.encode(), -1)
                 heard = {}
                 next_request = time.monotonic() + REQUEST_PERIOD_S
