@@ -605,3 +605,50 @@ def test_recorder_reports_the_publishers_matched_to_its_subscriptions(
     assert matched(first) == {"/cmd/wrench": "0", "/odom": "0"}
     ros_client.publisher(WrenchStamped, "cmd/wrench")
     reports.wait_for(1, where=lambda m: matched(m)["/cmd/wrench"] == "1", timeout_s=10.0)
+
+
+def test_settling_is_judged_on_the_settle_topic_not_on_the_odometry_flown(
+        node_launcher: NodeLauncher, ros_client: RosClient) -> None:
+    """On motion capture the controller flies on a steady ``odom`` while the autopilot's EKF
+    is still converging (PX4 SIH: its estimate 0.33 m off 1 s after it started fusing the
+    mocap, with the hand-over already done). With ``engage.settle_topic`` the ``ready`` the
+    bridge engages on waits for that estimate: not ready without it, not while it wanders,
+    ready once it has been steady for ``engage.settle_s``."""
+    controller = node_launcher.start_controller(
+        "-p", "engage.vehicle_state_topic:=vehicle/state", "-p", "odom_timeout_s:=0.5",
+        "-p", "engage.settle_s:=1.0", "-p", "engage.settle_m:=0.05",
+        "-p", "engage.settle_topic:=vehicle/odom", sim=False)
+    states = ros_client.subscribe(DiagnosticStatus, "controller/state")
+    wait_until(lambda: len(states) > 0 and ros_client.node.count_subscribers("vehicle/odom"),
+               START_TIMEOUT_S, f"controller/state and its subscription ({controller.describe()})")
+    odom_pub = ros_client.publisher(Odometry, "odom", sensor_qos())
+    estimate_pub = ros_client.publisher(Odometry, "vehicle/odom", sensor_qos())
+
+    def pose(z_m: float) -> Odometry:
+        msg = Odometry()
+        msg.header.stamp = ros_client.node.get_clock().now().to_msg()
+        msg.header.frame_id, msg.child_frame_id = "world", "base_link"
+        msg.pose.pose.position.z = z_m
+        msg.pose.pose.orientation.w = 1.0
+        return msg
+
+    def latest() -> dict[str, str]:
+        messages = states.messages()
+        return diagnostic_values(messages[-1]) if messages else {}
+
+    def fly(seconds: float, estimate_z=None) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            odom_pub.publish(pose(0.0))  # the mocap: steady
+            if estimate_z is not None:
+                estimate_pub.publish(pose(estimate_z(time.monotonic())))
+            time.sleep(0.02)
+
+    fly(2.5)  # no estimate at all
+    assert latest().get("odometry_fresh") == "True", latest()
+    assert latest()["ready"] == "False", latest()
+    start = time.monotonic()
+    fly(2.5, lambda t: 0.3 * (t - start))  # converging: 0.3 m/s
+    assert latest()["ready"] == "False", latest()
+    fly(2.5, lambda t: 0.75)  # converged
+    assert latest()["ready"] == "True", latest()

@@ -23,8 +23,11 @@ while that status reports ``engaged`` True (the bridge's engagement sequence has
 vehicle over: armed in the offboard mode, confirmed); each engagement restarts the reference
 time and the adaptation (from the weights it started with). Meanwhile the bridge streams its
 idle setpoint. ``controller/state`` (diagnostic_msgs/DiagnosticStatus, 10 Hz) tells the bridge
-whether fresh, finite odometry arrives (``odometry_fresh``) — it engages only then — and
-reports the flight phase.
+whether fresh, finite odometry arrives (``odometry_fresh``) and, with ``engage.settle_s``,
+whether the estimate has settled (``ready``) — it engages only then — and reports the flight
+phase. The settling is judged on ``engage.settle_topic`` when set (nav_msgs/Odometry, e.g. the
+autopilot's ``vehicle/odom`` while the controller flies on motion capture: the autopilot's EKF
+must have converged on the mocap before take-off), else on ``odom`` itself.
 
 Flight plan (``mission.enabled``): the reference becomes a flight from where the vehicle stands
 when it is handed over — take-off, the trajectory relative to that point, landing, touchdown
@@ -115,6 +118,10 @@ EXTRA = {
         low=0.0, high=120.0)),
     "engage.settle_m": (0.05, ParamSpec("largest position spread per axis that counts as "
                                         "settled [m]", low=0.001, high=10.0)),
+    "engage.settle_topic": ("", ParamSpec(
+        "'' = judge the settling on odom; a nav_msgs/Odometry topic (the mavlink_bridge's "
+        "vehicle/odom) = on that estimate instead, e.g. the autopilot's EKF while flying on "
+        "motion capture")),
     "output": ("attitude_thrust", ParamSpec(
         "attitude_thrust: the ASMC's cmd/attitude + cmd/wrench; position_setpoint: the "
         "reference as cmd/position for the autopilot's position controller (baseline)",
@@ -224,6 +231,10 @@ class ControllerNode(Node):
         self.create_subscription(PoseStamped, "reference", self._on_reference, 10)
         if engage_topic:
             self.create_subscription(DiagnosticStatus, engage_topic, self._on_vehicle_state, 10)
+        settle_topic = str(extra["engage.settle_topic"])
+        if settle_topic:
+            self.create_subscription(Odometry, settle_topic, self._on_settle_odometry, odom_qos)
+        self._settle_on_odom = not settle_topic
         self.create_service(Trigger, "~/reset_adaptation", self._on_reset_adaptation)
         self.create_service(Trigger, "~/save_weights", self._on_save_weights)
         self.create_service(Trigger, "~/load_weights", self._on_load_weights)
@@ -302,6 +313,13 @@ class ControllerNode(Node):
                 where = " from " + ", ".join(f"{v:.2f}" for v in self._last_pose[0]) + " m"
         self.get_logger().info(f"engaged by the bridge: control starts, t = 0{where}")
 
+    def _on_settle_odometry(self, msg: Odometry) -> None:
+        """An ``engage.settle_topic`` sample: only its position, for the settling gate."""
+        p = msg.pose.pose.position
+        if all(math.isfinite(v) for v in (p.x, p.y, p.z)):
+            with self._lock:
+                self._settle.add(stamp_ns(msg.header.stamp) * 1e-9, (p.x, p.y, p.z))
+
     def _on_odom(self, msg: Odometry) -> None:
         stamp = stamp_ns(msg.header.stamp)
         now = self.get_clock().now().nanoseconds
@@ -321,7 +339,8 @@ class ControllerNode(Node):
             state = state_from_odometry(numbers)
             yaw = euler_from_quaternion(*numbers[3:7])[2]
             self._last_pose = (state.position_m[0].copy(), yaw)
-            self._settle.add(stamp * 1e-9, state.position_m[0])
+            if self._settle_on_odom:
+                self._settle.add(stamp * 1e-9, state.position_m[0])
             if not self._engaged:
                 self._counts["not_engaged"] += 1
                 return

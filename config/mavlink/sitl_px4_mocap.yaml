@@ -12,3 +12,8 @@ mavlink_bridge:
 controller:
   ros__parameters:
     odom_timeout_s: 0.5                 # Vicon at 100 Hz; a longer gap is the node's failsafe
+    engage:
+      # the take-off waits until the autopilot's own estimate (vehicle/odom) has settled, i.e.
+      # its EKF has converged on the mocap (the flight's odom is steady from the start): PX4
+      # SIH's estimate was 0.33 m off 1 s after EKF2 began fusing, with the hand-over done
+      settle_topic: vehicle/odom
