@@ -3,7 +3,10 @@
 ``make sitl-test`` runs it; each test names the environment variable it needs
 (``ARDUPILOT_SITL`` = the ``arducopter`` binary, ``PX4_SITL`` = ``bin/px4`` of a SITL build)
 and is skipped, saying so, when it is unset. Building the binaries: docs/mavlink.md, "Real
-SITL". A flight takes 1–3 minutes of wall time (the autopilots run in real time).
+SITL"; for the mocap tests ``PX4_SITL`` should be a ``px4_sitl_nolockstep`` build (in the
+lockstep build SIH's clock drifts against wall time and PX4's TIMESYNC filter resets; one run
+then lost mocap fusion for 2.2 s: docs/timesync.md). A flight takes 1–3 minutes of wall time
+(the autopilots run in real time).
 
 Each test flies through ``adaptive_smc.live.sitl`` — the same code as ``adaptive-smc sitl``:
 separate ROS processes over DDS, the autopilot over real loopback sockets — and judges the
@@ -267,12 +270,7 @@ def _dropout_window_ns(bag: Path) -> tuple[int, int]:
     return int(odom_ns[k]), int(odom_ns[k + 1])
 
 
-PX4_MOCAP_OPEN = pytest.mark.xfail(
-    strict=False, reason="known, open: PX4 SIH on mocap misses the issue's targets (3 runs: hold "
-    "45/49/27 mm from its ~1 Hz lateral oscillation, estimate x 35 mm; docs/mavlink.md)")
-
-
-@pytest.mark.parametrize("autopilot", ["ardupilot", pytest.param("px4", marks=PX4_MOCAP_OPEN)])
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
 def test_on_mocap_gps_off_the_ekf_fuses_the_vicon_and_the_vehicle_tracks_the_truth(
         autopilot, tmp_path, short_case):
     outcome, plan = _fly_on_mocap(autopilot, tmp_path / "run", short_case)
@@ -295,14 +293,7 @@ def test_on_mocap_gps_off_the_ekf_fuses_the_vicon_and_the_vehicle_tracks_the_tru
     assert truth["takeoff_max_error_m"] <= 0.15, truth
 
 
-PX4_EKF_RECOVERY_OPEN = pytest.mark.xfail(
-    strict=False, reason="known, open: after a 0.5 s mocap dropout PX4 EKF2's z estimate is "
-    "off the truth by 23-24 mm (mean |e|) from 3 to 10 s after, 10 mm before (one run, "
-    "2026-12-17; an earlier run passed); the 20 mm limit is the issue's")
-
-
-@pytest.mark.parametrize("autopilot", ["ardupilot",
-                                       pytest.param("px4", marks=PX4_EKF_RECOVERY_OPEN)])
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
 def test_half_second_mocap_dropout_the_ekf_predicts_then_fuses_again(autopilot, tmp_path,
                                                                      short_case):
     outcome, _ = _fly_on_mocap(autopilot, tmp_path / "run", short_case, dropout_s=0.5)

@@ -49,8 +49,10 @@ from .fly import ros_environment
 
 CONTROLLERS = ("asmc", "autopilot")
 MOCAP = ("off", "truth")
-BOOT_TIMEOUT_S = 150.0
-"""Cold boot to hand-over, at most (ArduCopter's EKF needs 10–40 s for a position) [s]."""
+BOOT_TIMEOUT_S = 200.0
+"""Cold boot to hand-over, at most (ArduCopter's EKF needs 10–40 s for a position, PX4 SIH's
+EKF2 ~70 s to align with SIH's IMU noise modelled; the bridge's own ``auto_timeout_s`` of the
+shipped files is below this) [s]."""
 LANDING_TIMEOUT_S = 60.0
 """From the planned landing start to the disarm, at most [s]."""
 LINGER_S = 5.0

@@ -15,3 +15,4 @@ controller:
       # its EKF has converged on the mocap (the flight's odom is steady from the start): PX4
       # SIH's estimate was 0.33 m off 1 s after EKF2 began fusing, with the hand-over done
       settle_topic: vehicle/odom
+      settle_m: 0.02                    # on the mocap it stands within millimetres

@@ -25,7 +25,7 @@ mavlink_bridge:
     telemetry: {attitude_rate_hz: 50.0, local_position_rate_hz: 50.0, sys_status_rate_hz: 2.0,
                 extended_sys_state_rate_hz: 5.0}
     auto_engage: true
-    auto_timeout_s: 120.0
+    auto_timeout_s: 180.0               # EKF2 aligns ~70 s after boot with SIH's IMU noise
     auto_retry_s: 1.0
 controller:
   ros__parameters:
@@ -34,8 +34,11 @@ controller:
     odom_timeout_s: 0.5                 # the estimate arrives at 50 Hz, not Vicon's 100
     engage:
       vehicle_state_topic: vehicle/state
-      settle_s: 3.0                     # ready only once the estimate stays within 5 cm for 3 s
-      settle_m: 0.05                    # (it converges for seconds after boot)
+      settle_s: 3.0                     # ready only once the estimate stays within 0.4 m for 3 s:
+      settle_m: 0.4                     # after boot it converges by metres; then SIH v1.15's GPS
+                                        # (0.2 m / 0.5 m white noise per fix, sensor_gps_sim)
+                                        # keeps the standing estimate moving 4-32 cm per 3 s, and
+                                        # a 5 cm gate never opened (docs/mavlink.md)
     mission:
       enabled: true                     # take off from where it stands, relative reference
       spool_s: 1.0                     # PX4 COM_SPOOLUP_TIME
