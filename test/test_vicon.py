@@ -347,7 +347,7 @@ def test_vicon_reads_the_autopilot_parameters_back_and_reports_one_not_in_effect
     v1.15.4 runs needed (their GPS-off parameters were silently ignored)."""
     from diagnostic_msgs.msg import DiagnosticStatus
     from mavlink_endpoint import ScriptedAutopilot
-    from ros_harness import diagnostic_values, wait_until
+    from ros_harness import START_TIMEOUT_S, diagnostic_values, wait_until
 
     from adaptive_smc.live.fly import free_loopback_port
 
@@ -355,11 +355,14 @@ def test_vicon_reads_the_autopilot_parameters_back_and_reports_one_not_in_effect
     expected.write_text("EKF2_GPS_CTRL 0\nEKF2_HGT_REF 3   # vision\nEKF2_EVP_NOISE 0.01\n",
                         encoding="utf-8")
     port = free_loopback_port()
-    node_launcher.start_command("vicon", [
+    vicon = node_launcher.start_command("vicon", [
         sys.executable, "-m", "adaptive_smc.live.vicon_node", "--ros-args", "-p",
         "autopilot:=px4", "-p", f"url:=udpin:127.0.0.1:{port}", "-p",
         f"expect_params:={expected}"])
     states = ros_client.subscribe(DiagnosticStatus, "vicon/state")
+    # DDS discovery first (a clean-clone CI run once needed longer than the 20 s below)
+    wait_until(lambda: ros_client.node.count_publishers("vicon/state") > 0, START_TIMEOUT_S,
+               "the vicon process's vicon/state publisher")
     autopilot = ScriptedAutopilot(f"udpout:127.0.0.1:{port}")
     as_int32 = {name: struct.unpack("<f", struct.pack("<i", value))[0]
                 for name, value in (("EKF2_GPS_CTRL", 7), ("EKF2_HGT_REF", 3))}
@@ -371,7 +374,14 @@ def test_vicon_reads_the_autopilot_parameters_back_and_reports_one_not_in_effect
                            0, 0, 0, 473977000, 85456000, 488000, 0, 0, 0, 0, 0, 0, 0, 0)
             values = [diagnostic_values(m) for m in states.messages()]
             return next((v for v in values if v.get("params_mismatch")), None)
-        values = wait_until(reported, 20.0, "a params_mismatch in vicon/state")
+        try:
+            values = wait_until(reported, 20.0, "a params_mismatch in vicon/state")
+        except AssertionError as exc:
+            last = states.messages()[-1:] or [None]
+            raise AssertionError(f"{exc}; {len(states)} vicon/state, last "
+                                 f"{last[0] and diagnostic_values(last[0])}; requests heard "
+                                 f"{len(autopilot.messages('PARAM_REQUEST_READ'))}; "
+                                 f"{vicon.describe()}") from None
         assert values["params_mismatch"] == "EKF2_GPS_CTRL = 7 (expected 0)"
         assert values["params_expected"] == "3" and values["params_confirmed"] == "2"
         assert values["params_pending"] == ""
