@@ -138,6 +138,7 @@ class ViconNode(Node):
         self._held = self._recorder.enabled
         expect = str(self.declare_parameter("expect_params", "").value)
         self._params = ParameterCheck(parameter_file(Path(expect)) if expect else {})
+        self._logged_mismatch = ""
         self.create_timer(1.0 / self.model.rate_hz, self._capture)
         self.create_timer(0.5, self._publish_state)
         self._running = True
@@ -305,6 +306,9 @@ class ViconNode(Node):
             time.monotonic() < self.dropout.started_at_s + self.dropout.duration_s
         with self._lock:
             params = self._params.values() if self._params.expected else {}
+        if params.get("params_mismatch") and params["params_mismatch"] != self._logged_mismatch:
+            self._logged_mismatch = params["params_mismatch"]
+            self.get_logger().warning(ParameterCheck.problem(params))
         self._state_pub.publish(status("vicon", {**{k: str(v) for k, v in self.counts.items()},
                                                  "dropout": str(dropping), **params}))
 
