@@ -600,3 +600,20 @@ def test_pilot_override_after_the_hand_over_stops_control_for_good(pair):
     assert len(arms) == 1
     ok, message = bridge.restart_engagement()  # the operator's explicit ~/engage
     assert ok, message
+
+
+@pytest.mark.parametrize("name", ["EKF2_EV_CTRL", "GPS_TYPE", "A", "SIXTEEN_CHARS_AB"])
+def test_param_name_of_a_param_value_parsed_from_real_bytes(name):
+    """PARAM_VALUE's 16-byte param_id is NUL-padded on the wire; the name read back is the name
+    sent, whichever type (str or bytes) the pymavlink in use gives."""
+    from pymavlink.dialects.v20 import common
+
+    from adaptive_smc.mavlink.bridge.commands import param_name
+
+    encoder = common.MAVLink(None, srcSystem=1, srcComponent=1)
+    wire = encoder.param_value_encode(name.encode(), 1.0, 9, 120, 3).pack(encoder)
+    parsed = common.MAVLink(None).parse_buffer(wire)[0]
+    assert param_name(parsed) == name
+    parsed.param_id = parsed.param_id.encode() if isinstance(parsed.param_id, str) else \
+        parsed.param_id.decode()
+    assert param_name(parsed) == name

@@ -50,6 +50,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from ..bag.topics import BODY_FRAME, WORLD_FRAME
+from ..mavlink.bridge.commands import param_name
 from ..nodes.conversions import time_msg
 from ..nodes.recorder_match import RecorderMatch
 from ..nodes.runner import run
@@ -238,9 +239,8 @@ class ViconNode(Node):
         return out
 
     def _on_param(self, msg) -> None:
-        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
         with self._lock:
-            self._params.answer(name.rstrip("\x00"), decoded_value(
+            self._params.answer(param_name(msg), decoded_value(
                 msg.param_value, msg.param_type, self.autopilot))
 
     def _on_truth(self, msg) -> None:

@@ -43,6 +43,13 @@ class CommandResult:
         return name if self.accepted else f"{name} (result {self.result})"
 
 
+def param_name(msg) -> str:
+    """PARAM_VALUE's ``param_id`` as text: pymavlink gives ``str`` or ``bytes`` by version, and
+    a name of fewer than 16 characters is NUL-padded on the wire (MAVLink common.xml)."""
+    name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
+    return name.rstrip("\x00")
+
+
 class Transactions:
     """Pending COMMAND_LONG and PARAM_REQUEST_READ/PARAM_SET answers, keyed by command / name.
 
@@ -64,8 +71,7 @@ class Transactions:
             if msg.get_type() == "COMMAND_ACK":
                 self._acks[int(msg.command)] = int(msg.result)
             else:
-                name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
-                self._params[name.rstrip("\x00")] = float(msg.param_value)
+                self._params[param_name(msg)] = float(msg.param_value)
             self._cond.notify_all()
 
     def command(self, target: tuple[int, int], command: int, params: tuple[float, ...],
