@@ -13,10 +13,10 @@ FLIGHTS ?= 12
 OUT     ?= results/
 # Extra pytest arguments, e.g.  make test PYTEST_ARGS='-m "not slow" -x'
 PYTEST_ARGS ?=
-# pytest-xdist worker processes of make test, a test file per worker at a time; 0 (the default,
-# what CI runs) = one process. TEST_WORKERS=2 halves the time but is not yet reliable under
-# load (docs/design.md, "Test suite in two processes").
-TEST_WORKERS ?= 0
+# pytest-xdist worker processes of make test, a test file per worker at a time (the longest
+# files first); 2 (the default, what CI runs) halves the time; 0 = one process
+# (docs/design.md, "Test suite in two processes").
+TEST_WORKERS ?= 2
 
 # Environment for everything that runs from the venv: only the venv's ROS (the PyPI wheels,
 # whose ament index lives in the venv prefix), never a sourced /opt/ros underlay, whose

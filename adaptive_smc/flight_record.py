@@ -36,10 +36,12 @@ S of Eq. (15), ordered the same way, in m/s and rad/s.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from adaptive_smc.core.aerodynamics.wall_effect import WallParams
+if TYPE_CHECKING:  # its module compiles kernels: a bag reader or writer needs none of them
+    from adaptive_smc.core.aerodynamics.wall_effect import WallParams
 
 #: Series that a complete record holds, with their per-sample shape.
 SERIES_SHAPES: dict[str, tuple[int, ...]] = {

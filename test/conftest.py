@@ -5,6 +5,8 @@ non-ROS tests still collect on a machine without ROS."""
 from __future__ import annotations
 
 import importlib.util
+import json
+from pathlib import Path
 
 from hypothesis import settings
 
@@ -17,12 +19,36 @@ if importlib.util.find_spec("rclpy") is not None:
     from ros_harness import node_launcher, ros_client, ros_session  # noqa: F401
 
 
+DURATIONS = Path(__file__).with_name("durations.json")
+"""Seconds each test file took in a recorded ``make test`` run (two workers), the order of
+files only: refresh it with ``make test PYTEST_ARGS=--record-durations`` after adding a long
+test. A file it does not know costs 3 s a test."""
+UNKNOWN_TEST_COST_S = 3.0
+
+
+def pytest_addoption(parser) -> None:
+    parser.addoption("--record-durations", action="store_true",
+                     help=f"write each test file's total duration to {DURATIONS.name}")
+
+
 def pytest_collection_modifyitems(config, items) -> None:
-    """The ``sitl`` tier (real autopilot binaries, minutes per flight) is opt-in: it runs only
+    """Files in order of their recorded duration (:data:`DURATIONS`), the longest first, each
+    file's tests in their own order: ``make test`` hands a whole file to each of its
+    pytest-xdist workers (``--dist loadfile``) in this order, so the long files start at once
+    and the short ones fill the end instead of one long file running alone at the end
+    (longest-processing-time scheduling).
+
+    The ``sitl`` tier (real autopilot binaries, minutes per flight) is opt-in: it runs only
     when asked for with ``-m sitl`` (``make sitl-test``); otherwise its tests are skipped with
     the reason, so the default run stays as it is."""
     import pytest
 
+    recorded = json.loads(DURATIONS.read_text()) if DURATIONS.exists() else {}
+    cost: dict[str, float] = {}
+    for item in items:
+        name = Path(item.fspath.strpath).name
+        cost[name] = recorded.get(name, cost.get(name, 0.0) + UNKNOWN_TEST_COST_S)
+    items.sort(key=lambda item: -cost[Path(item.fspath.strpath).name])  # stable sort
     if "sitl" in (config.getoption("-m") or ""):
         return
     skip = pytest.mark.skip(reason="opt-in SITL tier: run it with `make sitl-test` (needs "
@@ -30,3 +56,19 @@ def pytest_collection_modifyitems(config, items) -> None:
     for item in items:
         if "sitl" in item.keywords:
             item.add_marker(skip)
+
+
+_durations: dict[str, float] = {}
+
+
+def pytest_runtest_logreport(report) -> None:
+    """Sums each file's setup, call and teardown times (in the controlling process too)."""
+    name = Path(report.nodeid.split("::")[0]).name
+    _durations[name] = _durations.get(name, 0.0) + report.duration
+
+
+def pytest_sessionfinish(session) -> None:
+    if session.config.getoption("--record-durations") and not hasattr(session.config,
+                                                                      "workerinput"):
+        DURATIONS.write_text(json.dumps({k: round(v, 1) for k, v in sorted(
+            _durations.items(), key=lambda kv: -kv[1])}, indent=1) + "\n")

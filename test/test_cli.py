@@ -1,8 +1,15 @@
 """The command line (``python -m adaptive_smc.cli``, brief §6) as a user runs it: help, usage errors
-(exit 2, one line naming the culprit), and a small real experiment → bags → analyze round trip."""
+(exit 2, one line naming the culprit), and a small real experiment → bags → analyze round trip.
+
+Help and usage errors are judged on :func:`adaptive_smc.cli.main` called in this process
+(:func:`call_cli`: the function the console script calls, its exit code and both streams) — a
+new interpreter per case cost ≈ 2 s of imports and tested nothing more; the console entry point
+itself and every real run are separate processes (:func:`run_cli`)."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
 import shutil
@@ -26,6 +33,21 @@ AXES = ("x", "y", "z")
 def run_cli(*args: str | Path, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "adaptive_smc.cli", *map(str, args)],
                           cwd=REPO, capture_output=True, text=True, timeout=timeout)
+
+
+def call_cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
+    """``adaptive_smc.cli.main(args)`` in this process: its return code (or the code argparse
+    exits with) and what it wrote to stdout and stderr."""
+    from adaptive_smc.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as stop:
+            code = stop.code if isinstance(stop.code, int) else 1
+    return subprocess.CompletedProcess(["adaptive-smc", *map(str, args)], code, out.getvalue(),
+                                       err.getvalue())
 
 
 def error_lines(result: subprocess.CompletedProcess[str]) -> list[str]:
@@ -58,15 +80,21 @@ def write_case(path: Path, experiment: dict, **sections: dict) -> Path:
                                   ["params", "--help"], ["fly", "--help"], ["sitl", "--help"]],
                          ids=lambda a: " ".join(a))
 def test_help_exits_zero(args: list[str]) -> None:
-    result = run_cli(*args)
+    result = call_cli(*args)
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith("usage:")
     command = args[0] if args[0] != "--help" else "experiment"
     assert command in result.stdout
 
 
+def test_the_console_entry_point_runs_as_a_process() -> None:
+    result = run_cli("--help")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("usage: adaptive-smc")
+
+
 def test_params_lists_both_nodes() -> None:
-    result = run_cli("params")
+    result = call_cli("params")
     assert result.returncode == 0, result.stderr
     assert "[plant]" in result.stdout and "[controller]" in result.stdout
     assert "wall.suction_coefficient" in result.stdout
@@ -74,7 +102,7 @@ def test_params_lists_both_nodes() -> None:
 
 @pytest.mark.parametrize("flights", ["0", "-3", "1001", "two"])
 def test_bad_flight_count_is_a_usage_error(tmp_path: Path, flights: str) -> None:
-    assert_usage_error(run_cli("experiment", "--flights", flights, "--out", tmp_path / "out"),
+    assert_usage_error(call_cli("experiment", "--flights", flights, "--out", tmp_path / "out"),
                        "--flights", "1…1000")
     assert not (tmp_path / "out").exists()
 
@@ -85,7 +113,7 @@ def test_bad_flight_count_is_a_usage_error(tmp_path: Path, flights: str) -> None
 def test_fly_via_mavlink_refuses_what_it_cannot_do(tmp_path: Path, extra: list[str],
                                                    expected: str) -> None:
     case = Path(__file__).resolve().parents[1] / "config" / "case3_wall_adaptive.yaml"
-    assert_usage_error(run_cli("fly", "--case", case, "--out", tmp_path / "out", *extra),
+    assert_usage_error(call_cli("fly", "--case", case, "--out", tmp_path / "out", *extra),
                        expected)
     assert not (tmp_path / "out").exists()
 
@@ -99,21 +127,21 @@ def test_sitl_refuses_an_unusable_binary_in_one_line(tmp_path: Path, kind: str) 
         binary.chmod(0o755 if kind == "px4 without etc" else 0o644)
     expected = {"missing": "no such file", "not executable": "not executable",
                 "px4 without etc": "no PX4 etc/"}[kind]
-    assert_usage_error(run_cli("sitl", "--autopilot", "px4", "--binary", binary,
+    assert_usage_error(call_cli("sitl", "--autopilot", "px4", "--binary", binary,
                                "--out", tmp_path / "out"), "--binary", expected)
     assert not (tmp_path / "out").exists()
 
 
 def test_missing_case_file_names_the_path(tmp_path: Path) -> None:
     missing = tmp_path / "no_such_case.yaml"
-    assert_usage_error(run_cli("experiment", "--flights", "1", "--out", tmp_path / "out",
+    assert_usage_error(call_cli("experiment", "--flights", "1", "--out", tmp_path / "out",
                                "--case", missing), str(missing))
 
 
 def test_wrong_type_in_case_file_names_the_field(tmp_path: Path) -> None:
     case = write_case(tmp_path / "bad.yaml", {"case_name": "bad", "duration_s": 1.0},
                       plant={"wall": {"suction_coefficient": "lots"}})
-    assert_usage_error(run_cli("experiment", "--flights", "1", "--out", tmp_path / "out",
+    assert_usage_error(call_cli("experiment", "--flights", "1", "--out", tmp_path / "out",
                                "--case", case), "plant.wall.suction_coefficient", str(case))
 
 
@@ -123,7 +151,7 @@ def test_unwritable_out_names_the_path(tmp_path: Path) -> None:
     out = blocker / "out"
     case = write_case(tmp_path / "ok.yaml", {"case_name": "ok", "duration_s": 0.1})
     # the run's banner may precede the error: the case file was fine
-    assert_usage_error(run_cli("experiment", "--flights", "1", "--out", out, "--case", case),
+    assert_usage_error(call_cli("experiment", "--flights", "1", "--out", out, "--case", case),
                        "--out", str(out), only_line=False)
 
 
@@ -216,7 +244,7 @@ def test_analyze_into_the_experiment_directory_keeps_its_bags(smoke_run: dict,
 
 def test_analyze_missing_bag_is_a_usage_error(tmp_path: Path) -> None:
     missing = tmp_path / "no_bag"
-    assert_usage_error(run_cli("analyze", missing, "--out", tmp_path / "out"), str(missing))
+    assert_usage_error(call_cli("analyze", missing, "--out", tmp_path / "out"), str(missing))
 
 
 def test_experiment_effort_is_measured_against_the_cases_own_vehicle(tmp_path: Path) -> None:
