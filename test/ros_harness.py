@@ -582,7 +582,12 @@ def node_launcher(ros_session: RosSession, tmp_path: Path) -> Iterator[NodeLaunc
 
 @pytest.fixture
 def ros_client(ros_session: RosSession, request: pytest.FixtureRequest) -> Iterator[RosClient]:
-    """A :class:`RosClient` for one test (its own context, closed afterwards)."""
+    """A :class:`RosClient` for one test (its own context, closed afterwards), on the
+    session's domain — checked, since anything that changed ``os.environ`` for its own
+    participant and left it so would put the client apart from the node processes."""
+    assert os.environ.get("ROS_DOMAIN_ID") == str(ros_session.domain_id), (
+        f"ROS_DOMAIN_ID is {os.environ.get('ROS_DOMAIN_ID')}, not the session's "
+        f"{ros_session.domain_id}: an earlier test changed this process's environment")
     client = RosClient(f"test_client_{os.getpid()}_{abs(hash(request.node.nodeid)) % 10**6}")
     try:
         yield client

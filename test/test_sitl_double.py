@@ -11,6 +11,7 @@ reader. The real autopilots: test_sitl.py (opt-in).
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from rosbags.highlevel import AnyReader
 
 from adaptive_smc.analysis.analyze import read_records
 from adaptive_smc.analysis.sitl_metrics import phase_metrics, plan_from_files
-from adaptive_smc.live.fly import free_loopback_port
+from adaptive_smc.live.fly import DISCOVERY_KEYS, free_loopback_port
 from adaptive_smc.live.sitl import AUTOPILOTS, SitlAutopilot, fly_sitl_once
 from adaptive_smc.resources import config_dir
 
@@ -57,8 +58,12 @@ def test_sitl_run_on_the_double_engages_takes_off_lands_disarms_and_stops_everyt
     case = tmp_path / "short_plan.yaml"
     case.write_text(SHORT_PLAN, encoding="utf-8")
     plan = plan_from_files([config_dir() / "mavlink" / "sitl_px4.yaml", case])
+    discovery_before = {key: os.environ.get(key) for key in DISCOVERY_KEYS}
     outcome = fly_sitl_once(_double(free_loopback_port()), Path(sys.executable),
                             tmp_path / "run", case, "asmc", plan.takeoff_s + plan.mission_s)
+    # the run's own participant joined the run's domain; this process keeps its own (a pytest
+    # worker's later ROS clients were on the run's domain, apart from their node processes)
+    assert {key: os.environ.get(key) for key in DISCOVERY_KEYS} == discovery_before
     logs = tmp_path / "run" / "logs"
     assert not outcome.failure, (outcome.failure, (logs / "mavlink_bridge.log").read_text())
     assert outcome.engaged and outcome.landed and outcome.disarmed

@@ -706,11 +706,6 @@ def test_parameter_table_covers_every_field_and_checks_cross_fields() -> None:
 
 
 @pytest.mark.ros
-@pytest.mark.xfail(strict=False, reason="known, open: in full runs only (CI and local) the "
-                   "pytest client's odom subscription is never matched to the held plant's "
-                   "publisher within 30 s (DDS discovery; the plant runs and answers MAVLink). "
-                   "Passes alone, after 150 client contexts, and with 6 extra participants on "
-                   "the domain; cause not found")
 def test_plant_node_in_mavlink_mode_reports_the_standing_vehicle_then_flies_when_engaged(
         node_launcher, ros_client) -> None:
     """The plant node with command.source mavlink: while the double is not engaged the vehicle

@@ -33,6 +33,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -77,6 +78,34 @@ def ros_environment(base: dict[str, str] | None = None) -> dict[str, str]:
     env.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 101)))
     env.setdefault("PYTHONUNBUFFERED", "1")
     return env
+
+
+DISCOVERY_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")
+"""What places a ROS participant on a domain and bounds its discovery."""
+
+
+def init_rclpy_in(env: Mapping[str, str]) -> None:
+    """``rclpy.init`` of this process's default context on the domain and discovery range of
+    ``env`` (the node processes' environment, :func:`ros_environment`).
+
+    rcl reads both from the environment, at init only, so they are set for the call and the
+    caller's environment is restored after it: a process that drives several runs — a test
+    session, a campaign script — keeps its own domain for everything else. (Leaving them set
+    put every later ROS participant of a pytest worker on the last run's domain, apart from
+    the node processes it started: the "publisher never discovered" failures late in a run.)
+    """
+    import rclpy
+
+    saved = {key: os.environ.get(key) for key in DISCOVERY_KEYS}
+    os.environ.update({key: env[key] for key in DISCOVERY_KEYS})
+    try:
+        rclpy.init(args=[])
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
 
 
 def _node(module: str, args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
@@ -181,8 +210,7 @@ def wait_for_flight(duration_s: float, info: str, nodes: FlightProcesses,
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
 
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
-    rclpy.init(args=[])
+    init_rclpy_in(env)
     try:
         node = rclpy.create_node("adaptive_smc_fly")
         relay = None

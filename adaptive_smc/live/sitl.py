@@ -45,7 +45,7 @@ from pathlib import Path
 from ..bag.topics import DIAGNOSTICS_TOPIC, INFO_TOPIC, MATCHED_TOPIC
 from ..resources import config_dir
 from .autopilot_params import ParameterCheck, expanded, merge_parameter_files, parameter_file
-from .fly import ros_environment
+from .fly import init_rclpy_in, ros_environment
 
 CONTROLLERS = ("asmc", "autopilot")
 MOCAP = ("off", "truth")
@@ -290,10 +290,9 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from std_msgs.msg import String
 
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
     outcome = RunOutcome()
     latest: dict[str, dict[str, str]] = {"vehicle": {}, "controller": {}, "vicon": {}}
-    rclpy.init(args=[])
+    init_rclpy_in(env)
     try:
         node = rclpy.create_node("adaptive_smc_sitl")
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
