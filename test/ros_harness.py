@@ -71,6 +71,27 @@ def session_domain_id() -> int:
     return os.getpid() % 100 + 1
 
 
+PRIVATE_DOMAIN_BASE = 211
+"""First ``ROS_DOMAIN_ID`` of the tests that run a whole system on a domain of their own
+(:func:`private_domain_id`): above every session's domain (≤ 210), below Fast DDS's limit."""
+PRIVATE_DOMAIN_SLOTS = 7
+"""Private domains per pytest-xdist worker."""
+
+
+def private_domain_id(slot: int) -> int:
+    """A ``ROS_DOMAIN_ID`` of its own for one test's system (``slot`` < 7, one per such test),
+    apart from every worker's session domain and from the other workers' private ones — so a
+    flight started by one test never shares a domain with another test's nodes."""
+    if not 0 <= slot < PRIVATE_DOMAIN_SLOTS:
+        raise ValueError(f"private_domain_id: slot {slot} outside 0…{PRIVATE_DOMAIN_SLOTS - 1}")
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    index = int(worker[2:]) if worker[2:].isdigit() else 0
+    if index >= XDIST_DOMAIN_SLOTS:
+        raise ValueError(f"private_domain_id: worker {worker} beyond the {XDIST_DOMAIN_SLOTS} "
+                         "that have domains of their own")
+    return PRIVATE_DOMAIN_BASE + PRIVATE_DOMAIN_SLOTS * index + slot
+
+
 def ros_environment(domain_id: int, log_dir: Path,
                     base: Mapping[str, str] | None = None) -> dict[str, str]:
     """Environment for ROS processes: localhost discovery, ``domain_id``, logs in ``log_dir``.

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap_reader import decoded_messages
+from ros_harness import private_domain_id
 
 from adaptive_smc.bag import read_flight_bag
 from adaptive_smc.core.metrics import tracking_error_1norm
@@ -36,7 +37,7 @@ DURATION_S = 20.0
 def live_flight(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("fly") / "case3"
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_DOMAIN_ID=str(os.getpid() % 100 + 120))  # apart from the node tests' ids
+               ROS_DOMAIN_ID=str(private_domain_id(0)))
     result = subprocess.run([sys.executable, "-m", "adaptive_smc.cli", "fly", "--case", str(CASE),
                              "--duration", str(DURATION_S), "--out", str(out), "--seed", "0"],
                             cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)

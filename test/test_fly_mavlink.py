@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ros_harness import private_domain_id
 
 from adaptive_smc.bag import read_diagnostics, read_flight_bag
 from adaptive_smc.core.metrics import tracking_error_1norm
@@ -85,12 +86,12 @@ def _not_real_time(out: Path) -> str | None:
     return None
 
 
-@pytest.mark.parametrize("autopilot,domain_offset", [("px4", 140), ("ardupilot", 160)])
+@pytest.mark.parametrize("autopilot,domain_slot", [("px4", 1), ("ardupilot", 2)])
 def test_case3_over_mavlink_tracks_within_the_margin_of_the_direct_run(
-        tmp_path: Path, direct_run, autopilot: str, domain_offset: int):
+        tmp_path: Path, direct_run, autopilot: str, domain_slot: int):
     for attempt in (1, 2):
         out = tmp_path / f"{autopilot}-{attempt}"
-        result = _fly(out, autopilot, os.getpid() % 20 + domain_offset)
+        result = _fly(out, autopilot, private_domain_id(domain_slot))
         assert result.returncode == 0, result.stderr[-3000:]
         invalid = _not_real_time(out)
         if invalid is None:

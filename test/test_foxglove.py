@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 from mcap_ros2._dynamic import generate_dynamic
+from ros_harness import private_domain_id
 from websockets.sync.client import connect
 
 pytestmark = pytest.mark.ros
@@ -32,7 +33,7 @@ def _decoder(channel: dict):
 
 def test_fly_foxglove_streams_odometry_and_tf_to_a_websocket_client(tmp_path: Path):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_DOMAIN_ID=str(os.getpid() % 20 + 180))
+               ROS_DOMAIN_ID=str(private_domain_id(3)))
     proc = subprocess.Popen([sys.executable, "-m", "adaptive_smc.cli", "fly", "--case", str(CASE),
                              "--duration", "8", "--out", str(tmp_path / "out"), "--foxglove", "0"],
                             cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)

@@ -19,10 +19,12 @@ import pytest
 
 pytest.importorskip("rclpy")
 
+from ros_harness import private_domain_id
 from rosbags.highlevel import AnyReader
 
 from adaptive_smc.analysis.analyze import read_records
 from adaptive_smc.analysis.sitl_metrics import phase_metrics, plan_from_files
+from adaptive_smc.live import sitl
 from adaptive_smc.live.fly import DISCOVERY_KEYS, free_loopback_port
 from adaptive_smc.live.sitl import AUTOPILOTS, SitlAutopilot, fly_sitl_once
 from adaptive_smc.resources import config_dir
@@ -54,7 +56,10 @@ def _controller_states(bag: Path) -> list[dict[str, str]]:
                 for c, _, raw in reader.messages(connections=conns)]
 
 
-def test_sitl_run_on_the_double_engages_takes_off_lands_disarms_and_stops_everything(tmp_path):
+def test_sitl_run_on_the_double_engages_takes_off_lands_disarms_and_stops_everything(
+        tmp_path, monkeypatch):
+    # the run's own domain, apart from every other test's (a user's run picks one at random)
+    monkeypatch.setattr(sitl, "_domain_id", lambda run_dir: private_domain_id(4))
     case = tmp_path / "short_plan.yaml"
     case.write_text(SHORT_PLAN, encoding="utf-8")
     plan = plan_from_files([config_dir() / "mavlink" / "sitl_px4.yaml", case])
