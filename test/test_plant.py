@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from adaptive_smc.core.aerodynamics.ground_effect import GroundEffectParams, ground_effect_gain
-from adaptive_smc.core.aerodynamics.turbulence import TurbulenceParams
+from adaptive_smc.core.aerodynamics.turbulence import GustParams, TurbulenceParams
 from adaptive_smc.core.aerodynamics.wall_effect import WallParams
 from adaptive_smc.core.controllers.asmc import ControllerParams
 from adaptive_smc.core.plant.rigid_body import OMEGA, QUAT, ROTOR, VEL
@@ -264,3 +264,34 @@ def test_ground_height_shifts_the_ground_effect_once() -> None:
 
     assert truth_z(0.0, 0.25) > 1.0  # ≈ +15 % of the hover thrust, in m/s²
     assert truth_z(0.5, 0.75) == pytest.approx(truth_z(0.0, 0.25), rel=1e-12)
+
+
+@pytest.mark.parametrize("runs", [[700], [3, 509, 1, 250], [1] * 40 + [600]])
+def test_many_steps_at_once_are_bit_identical_to_single_steps(runs: list[int]) -> None:
+    """``step(n)`` (one kernel call per stretch of the noise chunks, as the headless loop takes
+    the steps between two samples) equals ``n`` single steps exactly, across chunk refills
+    (512 samples), in turbulence with a wall and ground effect, and with a changing command."""
+    params = PlantParams(turbulence=TurbulenceParams(), gusts=GustParams(enabled=True),
+                         wall=WallParams(enabled=True, point_m=(0.5, 0.0)))
+    many, single = (BatchPlant([params, params], [3, 4]) for _ in range(2))
+    for k, n in enumerate(runs):
+        command = np.full((2, 4), 4.0 + 0.01 * k)
+        many.set_rotor_command(command)
+        single.set_rotor_command(command)
+        many.step(n)
+        for _ in range(n):
+            single.step()
+        assert many.steps == single.steps
+        np.testing.assert_array_equal(many.state, single.state)
+        np.testing.assert_array_equal(many.true_disturbance, single.true_disturbance)
+
+
+def test_a_noise_stream_refuses_to_hand_out_more_than_its_chunk_holds() -> None:
+    from adaptive_smc.core.noise import NormalStream
+
+    stream = NormalStream([1], "turbulence", 6, chunk=8)
+    assert stream.available() == 8
+    assert stream.consume(5) == 0 and stream.consume(3) == 5
+    assert stream.available() == 8  # refilled
+    with pytest.raises(ValueError, match="count 9 outside 1…8"):
+        stream.consume(9)

@@ -44,12 +44,26 @@ class NormalStream:
     def next_index(self) -> int:
         """Index into :attr:`buffer` of the next ``(B, width)`` sample, which this consumes
         (the buffer is refilled first when used up: read it after this call)."""
+        self.available()
+        return self.consume(1)
+
+    def available(self) -> int:
+        """Samples left in :attr:`buffer` (≥ 1: a used-up buffer is refilled first, so read
+        the buffer after this call)."""
         if self._next >= self.buffer.shape[0]:
             self.buffer = np.stack(
                 [rng.standard_normal((self._chunk, self._width)) for rng in self._rngs], axis=1)
             self._next = 0
-        self._next += 1
-        return self._next - 1
+        return self.buffer.shape[0] - self._next
+
+    def consume(self, count: int) -> int:
+        """Index of the first of the next ``count`` samples, which this consumes; ``count``
+        must not exceed :meth:`available`."""
+        if not 1 <= count <= self.buffer.shape[0] - self._next:
+            raise ValueError(f"NormalStream.consume: count {count} outside 1…"
+                             f"{self.buffer.shape[0] - self._next} (call available() first)")
+        self._next += count
+        return self._next - count
 
     def draw(self) -> np.ndarray:
         """Next ``(B, width)`` standard-normal sample."""

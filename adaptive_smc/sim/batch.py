@@ -157,8 +157,8 @@ def simulate_batch(flights: list[FlightSpec], duration_s: float,
     pending: deque = deque()
     next_report = 0
     total_steps = n * per_sample + delay_steps
-    sample = 0
-    for step in range(total_steps):
+    sample = step = 0
+    while step < total_steps:
         if step % per_sample == 0 and sample < n:
             pending.append((step + delay_steps, sample, plant.measure(),
                             plant.true_disturbance.copy(), dropouts.lost()))
@@ -180,7 +180,12 @@ def simulate_batch(flights: list[FlightSpec], duration_s: float,
             if progress is not None and k >= next_report:
                 progress(k / n)
                 next_report += int(first.sensor.rate_hz)
-        plant.step()
+        # Nothing happens between events (a sample taken, an answer delivered): the physics
+        # steps up to the next one run in one kernel call.
+        next_step = min(sample * per_sample if sample < n else total_steps,
+                        pending[0][0] if pending else total_steps)
+        plant.step(next_step - step)
+        step = next_step
     if progress is not None:
         progress(1.0)
 

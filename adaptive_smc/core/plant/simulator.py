@@ -12,8 +12,10 @@ a fixed physics step; all arrays carry the flight index first. Per step it
 4. flags flights that hit the ground or the wall (their state is then frozen: a crash ends the
    flight, and the metrics report it) and records why (:data:`CRASH_CAUSES`).
 
-All of it is one compiled kernel call per step (:func:`step_flights`, a loop over the flights
-of scalar arithmetic; :mod:`adaptive_smc.core.jit`). The random streams stay in Python: each
+All of it is one compiled kernel call for any number of steps under the same rotor commands
+(:func:`step_flights`, a loop over the flights and steps of scalar arithmetic;
+:mod:`adaptive_smc.core.jit`): the headless loop takes the steps between two odometry samples
+at once. The random streams stay in Python: each
 flight's turbulence and gust noise is drawn from its own generator in chunks
 (:class:`~adaptive_smc.core.noise.NormalStream`), and the kernel reads the step's sample from
 the chunk.
@@ -288,14 +290,17 @@ def hold_command(rotor_thrust_n: np.ndarray, command_n: np.ndarray) -> None:
 
 
 @kernel
-def step_flights(dt_s: float, ground_model: int, state: np.ndarray, rotor_cmd_n: np.ndarray,
-                 vehicle: np.ndarray, environment: np.ndarray, random: np.ndarray,
-                 turbulence_noise: np.ndarray, turbulence_k: int, gust_noise: np.ndarray,
-                 gust_k: int, held: np.ndarray, status: np.ndarray,
+def step_flights(n_steps: int, dt_s: float, ground_model: int, state: np.ndarray,
+                 rotor_cmd_n: np.ndarray, vehicle: np.ndarray, environment: np.ndarray,
+                 random: np.ndarray, turbulence_noise: np.ndarray, turbulence_k: int,
+                 gust_noise: np.ndarray, gust_k: int, held: np.ndarray, status: np.ndarray,
                  crash_code: np.ndarray) -> None:
-    """One physics step of every flight, in place (module docstring, steps 1–4).
+    """``n_steps`` physics steps of every flight under the same rotor commands, in place
+    (module docstring, steps 1–4 each step).
 
     Args:
+        n_steps: steps to take; step ``s`` reads noise sample ``turbulence_k + s`` and
+            ``gust_k + s`` (the caller keeps them inside the chunks).
         dt_s: physics step [s].
         ground_model: :attr:`~..aerodynamics.ground_effect.GroundEffectParams.model_index`.
         state: (B, 17) states; rotor_cmd_n: (B, 4) rotor commands [N].
@@ -303,7 +308,7 @@ def step_flights(dt_s: float, ground_model: int, state: np.ndarray, rotor_cmd_n:
             :func:`environment_table`).
         random: (B, 9) turbulence and gust values (columns ``OU_*``), advanced here.
         turbulence_noise, gust_noise: (chunk, B, 6) and (chunk, B, 3) standard-normal chunks;
-            turbulence_k, gust_k: the step's sample in each.
+            turbulence_k, gust_k: the first step's sample in each.
         held: (B, 16) environment held over the step (``H_*``), re-evaluated at the new state.
         status: (B, 2) bool: crashed, standing; crash_code: (B,) index of
             :data:`CRASH_CAUSES` of a crashed flight (a crash freezes the flight).
@@ -311,38 +316,41 @@ def step_flights(dt_s: float, ground_model: int, state: np.ndarray, rotor_cmd_n:
     work = np.empty((6, STATE_SIZE))
     for i in range(state.shape[0]):
         y, e, h = state[i], environment[i], held[i]
-        crashed = status[i, 0]
-        contact = AIRBORNE
-        if not crashed:
-            rk4_step(y, dt_s, rotor_cmd_n[i], h[H_GAIN:H_GAIN + 4],
-                     h[H_EXTERNAL:H_EXTERNAL + 6], vehicle[i], work)
-            if e[E_GEAR_ON] != 0.0:
-                contact = resolve_ground_contact(y, e[E_GROUND_HEIGHT], e[E_GEAR_HEIGHT],
-                                                 e[E_TOUCHDOWN_SPEED], e[E_TOUCHDOWN_TILT])
-        status[i, 1] = contact == STANDING
-        for j in range(OU_GUSTS - OU_TURBULENCE):
-            random[i, OU_TURBULENCE + j] = ornstein_uhlenbeck_step(
-                random[i, OU_TURBULENCE + j], e[E_TURBULENCE_A], e[E_TURBULENCE_B],
-                turbulence_noise[turbulence_k, i, j])
-        for j in range(OU_COLUMNS - OU_GUSTS):
-            random[i, OU_GUSTS + j] = ornstein_uhlenbeck_step(
-                random[i, OU_GUSTS + j], e[E_GUST_A], e[E_GUST_B], gust_noise[gust_k, i, j])
-        below_ground, at_wall = evaluate_environment(ground_model, y, vehicle[i], e, random[i], h)
-        if crashed:
-            continue
-        code = -1  # the last listed cause wins
-        if below_ground or contact == HARD_LANDING:
-            code = GROUND
-        if at_wall:
-            code = WALL
-        for j in range(STATE_SIZE):
-            if not math.isfinite(y[j]):
-                code = NON_FINITE
-        if code >= 0:
-            status[i, 0] = True
-            crash_code[i] = code
-            y[3:6] = 0.0    # v
-            y[10:13] = 0.0  # ω
+        for s in range(n_steps):
+            crashed = status[i, 0]
+            contact = AIRBORNE
+            if not crashed:
+                rk4_step(y, dt_s, rotor_cmd_n[i], h[H_GAIN:H_GAIN + 4],
+                         h[H_EXTERNAL:H_EXTERNAL + 6], vehicle[i], work)
+                if e[E_GEAR_ON] != 0.0:
+                    contact = resolve_ground_contact(y, e[E_GROUND_HEIGHT], e[E_GEAR_HEIGHT],
+                                                     e[E_TOUCHDOWN_SPEED], e[E_TOUCHDOWN_TILT])
+            status[i, 1] = contact == STANDING
+            for j in range(OU_GUSTS - OU_TURBULENCE):
+                random[i, OU_TURBULENCE + j] = ornstein_uhlenbeck_step(
+                    random[i, OU_TURBULENCE + j], e[E_TURBULENCE_A], e[E_TURBULENCE_B],
+                    turbulence_noise[turbulence_k + s, i, j])
+            for j in range(OU_COLUMNS - OU_GUSTS):
+                random[i, OU_GUSTS + j] = ornstein_uhlenbeck_step(
+                    random[i, OU_GUSTS + j], e[E_GUST_A], e[E_GUST_B],
+                    gust_noise[gust_k + s, i, j])
+            below_ground, at_wall = evaluate_environment(ground_model, y, vehicle[i], e,
+                                                         random[i], h)
+            if crashed:
+                continue
+            code = -1  # the last listed cause wins
+            if below_ground or contact == HARD_LANDING:
+                code = GROUND
+            if at_wall:
+                code = WALL
+            for j in range(STATE_SIZE):
+                if not math.isfinite(y[j]):
+                    code = NON_FINITE
+            if code >= 0:
+                status[i, 0] = True
+                crash_code[i] = code
+                y[3:6] = 0.0    # v
+                y[10:13] = 0.0  # ω
 
 
 class BatchPlant:
@@ -399,7 +407,7 @@ class BatchPlant:
         """Compile (or load from the cache) the step and sensor kernels now, on scratch copies,
         rather than in the first physics tick, which a real-time loop must not wait for."""
         b = self.size
-        step_flights(self.dt_s, self._ground_model, self.state.copy(),
+        step_flights(1, self.dt_s, self._ground_model, self.state.copy(),
                      self.rotor_command_n.copy(), self.vehicle, self._environment,
                      self._random.copy(), np.zeros((1, b, OU_GUSTS - OU_TURBULENCE)), 0,
                      np.zeros((1, b, OU_COLUMNS - OU_GUSTS)), 0, self._held.copy(),
@@ -436,15 +444,20 @@ class BatchPlant:
         evaluate_environments(self._ground_model, self.state, self.vehicle, self._environment,
                               self._random, self._held)
 
-    def step(self) -> None:
-        """Advance every flight by one physics step (one :func:`step_flights` call)."""
-        turbulence_k = self._turbulence_noise.next_index()
-        gust_k = self._gust_noise.next_index()
-        step_flights(self.dt_s, self._ground_model, self.state, self.rotor_command_n,
-                     self.vehicle, self._environment, self._random,
-                     self._turbulence_noise.buffer, turbulence_k, self._gust_noise.buffer,
-                     gust_k, self._held, self._status, self._crash_code)
-        self.steps += 1
+    def step(self, n_steps: int = 1) -> None:
+        """Advance every flight by ``n_steps`` physics steps under the rotor commands held now:
+        one :func:`step_flights` call for as many steps as the noise chunks hold (bit-identical
+        to ``n_steps`` single steps)."""
+        turbulence, gusts = self._turbulence_noise, self._gust_noise
+        while n_steps > 0:
+            run = min(n_steps, turbulence.available(), gusts.available())
+            turbulence_k, gust_k = turbulence.consume(run), gusts.consume(run)
+            step_flights(run, self.dt_s, self._ground_model, self.state, self.rotor_command_n,
+                         self.vehicle, self._environment, self._random, turbulence.buffer,
+                         turbulence_k, gusts.buffer, gust_k, self._held, self._status,
+                         self._crash_code)
+            self.steps += run
+            n_steps -= run
 
     def measure(self) -> Odometry:
         """An odometry sample of the current state (call once per odometry period)."""
