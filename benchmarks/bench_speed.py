@@ -2,13 +2,20 @@
 kernels against the NumPy implementation they replaced.
 
 The NumPy implementation no longer exists in the package (one implementation of each model),
-so its figures are *recorded*: ``benchmarks/numpy_baseline.json`` holds what issue 10 measured
-of it on a fresh clone, on the same 2-core machine (the best of its quiet runs); every run
-prints today's figure, the recorded one and their ratio. Cold figures use an empty kernel cache (a
-fresh ``ADAPTIVE_SMC_CACHE_DIR``) in a new process; warm ones a filled cache (a new process
-that loads the kernels) and, in-process, the second call.
+so the baseline is measured *in the same run* from the last NumPy commit (:data:`NUMPY_COMMIT`,
+checked out into a temporary ``git worktree`` and run in its own process): one flight, the
+experiment's simulation and the controller steps. The machine's speed varies by up to 2× from
+day to day for unchanged code, so only a same-run ratio says what the code gained; the issue's
+absolute targets were set on the NumPy figures the issue measured
+(``benchmarks/numpy_baseline.json``), so each target is also read as the speed-up over NumPy it
+asks for (e.g. ≤ 0.4 s for a flight NumPy flew in 19.3 s = ≥ 48×) and judged on today's same-run
+ratio. ``make compare`` with NumPy takes minutes: its baseline stays the recorded figure.
+Without git history (an installed copy) the recorded figures are the baseline.
 
-Usage: ``python benchmarks/bench_speed.py [--skip-compare]``.
+Cold figures use an empty kernel cache (a fresh ``ADAPTIVE_SMC_CACHE_DIR``) in a new process;
+warm ones a filled cache (a new process that loads the kernels) and, in-process, the second call.
+
+Usage: ``python benchmarks/bench_speed.py [--skip-compare] [--recorded-baseline]``.
 """
 
 from __future__ import annotations
@@ -45,6 +52,58 @@ for _ in range(2):
     simulate_batch(spec, case.duration_s)
     print(time.perf_counter() - t0, flush=True)
 """
+
+
+NUMPY_COMMIT = "e4e78b4^"
+"""The last commit whose models and laws were NumPy (the compiled kernels came with e4e78b4)."""
+NUMPY_FIGURES = """
+import json, time
+import numpy as np
+import adaptive_smc
+from bench_experiment import controller_step_times, pd_baseline_times
+from adaptive_smc.params.case_file import load_case
+from adaptive_smc.resources import paper_case_files
+from adaptive_smc.sim.batch import simulate_batch
+from adaptive_smc.sim.experiment import flight_specs
+out = {"package": adaptive_smc.__file__,
+       "pd_median_us": float(np.median(pd_baseline_times())) * 1e6}
+for formulation in ("paper", "cascaded"):
+    t = controller_step_times(formulation)
+    out[formulation + "_median_us"] = float(np.median(t)) * 1e6
+    out[formulation + "_p99_us"] = float(np.percentile(t, 99)) * 1e6
+cases = [load_case(p) for p in paper_case_files()]
+t0 = time.perf_counter()
+simulate_batch(flight_specs([cases[2]], 1, 0), cases[2].duration_s)
+out["one_flight_in_process_warm_s"] = time.perf_counter() - t0
+t0 = time.perf_counter()
+simulate_batch(flight_specs(cases, 12, 0), cases[0].duration_s)
+out["experiment_simulation_s"] = time.perf_counter() - t0
+print(json.dumps(out))
+"""
+
+
+def numpy_figures_now() -> dict[str, float] | None:
+    """The NumPy implementation's figures measured now (:data:`NUMPY_COMMIT` in a temporary git
+    worktree, its own process); None without the repository's history."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "numpy"
+        added = subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q",
+                                str(tree), NUMPY_COMMIT], capture_output=True, text=True)
+        if added.returncode != 0:
+            print(f"no same-run NumPy baseline ({added.stderr.strip()}): recorded figures used")
+            return None
+        try:
+            env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+            env["PYTHONPATH"] = os.pathsep.join((str(tree), str(tree / "benchmarks")))
+            result = subprocess.run([sys.executable, "-c", NUMPY_FIGURES], cwd=tree, env=env,
+                                    check=True, capture_output=True, text=True)
+            figures = json.loads(result.stdout.splitlines()[-1])
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
+                           check=False, capture_output=True)
+    if not figures.pop("package").startswith(str(tree)):
+        raise RuntimeError("the NumPy baseline imported the working copy, not its worktree")
+    return figures
 
 
 def _env(cache: str | None) -> dict[str, str]:
@@ -123,19 +182,32 @@ ROWS = (
 )
 
 
-def report(figures: dict[str, float], baseline: dict) -> None:
+def report(figures: dict[str, float], baseline: dict, numpy_now: dict[str, float] | None) -> None:
+    """Today's figures against NumPy measured now (where it was) and against the issue's
+    targets, both as absolute values and as the speed-up over NumPy each target asks for."""
     recorded = baseline.get("figures", {})
-    print(f"baseline: NumPy implementation at {baseline.get('commit', '?')} "
-          f"({baseline.get('note', '')})")
-    print(f"{'figure':52s} {'now':>10s} {'NumPy':>10s} {'speed-up':>9s} {'target':>8s}")
+    now_base = numpy_now or {}
+    print(f"baseline: NumPy at {NUMPY_COMMIT}, measured "
+          f"{'in this run' if numpy_now else 'never here'}; recorded: {baseline.get('note', '')}")
+    print(f"{'figure':50s} {'now':>10s} {'NumPy now':>11s} {'speed-up':>9s} "
+          f"{'NumPy rec.':>11s} {'target':>8s} {'asks':>7s}  met (absolute / speed-up)")
     for key, label, unit, target in ROWS:
         if key not in figures:
             continue
-        now, then = figures[key], recorded.get(key)
-        ratio = f"{then / now:8.1f}×" if then else "        –"
-        print(f"{label:52s} {now:8.3g} {unit:2s}"
-              f" {f'{then:8.3g} {unit}' if then else '         –':>10s} {ratio}"
-              f" {f'≤ {target:g}' if target else '':>8s}")
+        now, then, base = figures[key], recorded.get(key), now_base.get(key)
+        ratio = base / now if base else None
+        asks = then / target if (then and target) else None
+        verdicts = []
+        if target:
+            verdicts.append("yes" if now <= target else "no")
+            if ratio and asks:
+                verdicts.append("yes" if ratio >= asks else "no")
+        print(f"{label:50s} {now:8.3g} {unit:2s}"
+              f" {f'{base:8.3g} {unit}' if base else '–':>11s}"
+              f" {f'{ratio:8.1f}×' if ratio else '–':>9s}"
+              f" {f'{then:8.3g} {unit}' if then else '–':>11s}"
+              f" {f'≤ {target:g}' if target else '':>8s}"
+              f" {f'{asks:5.1f}×' if asks else '':>7s}  {' / '.join(verdicts)}")
     if "one_flight_in_process_warm_s" in figures:
         print(f"one flight: {80.0 / figures['one_flight_in_process_warm_s']:.0f}× real time warm "
               "(target ≥ 200×)")
@@ -144,10 +216,14 @@ def report(figures: dict[str, float], baseline: dict) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--skip-compare", action="store_true",
-                        help="leave out adaptive-smc compare (minutes with NumPy)")
+                        help="leave out adaptive-smc compare (about a minute)")
+    parser.add_argument("--recorded-baseline", action="store_true",
+                        help="do not measure the NumPy implementation now (saves ≈ 1–2 min); "
+                             "compare with its recorded figures only")
     args = parser.parse_args()
+    numpy_now = None if args.recorded_baseline else numpy_figures_now()
     figures = measure(args.skip_compare)
-    report(figures, json.loads(BASELINE.read_text()) if BASELINE.exists() else {})
+    report(figures, json.loads(BASELINE.read_text()) if BASELINE.exists() else {}, numpy_now)
 
 
 if __name__ == "__main__":

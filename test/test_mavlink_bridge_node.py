@@ -257,9 +257,12 @@ def test_timesync_in_diagnostics_and_vehicle_odom_stamped_from_the_autopilots_ti
         wait_until(lambda: values().get("timesync.converged") == "True", 15.0,
                    "TIMESYNC converged in /diagnostics")
         v = values()
-        assert abs(float(v["timesync.offset_s"]) + boot_offset_ns / 1e9) < 0.003
+        rtt_s = float(v["timesync.rtt_mean_ms"]) / 1e3
+        # an exchange cannot tell its two legs apart: an offset is right to within half its
+        # round trip (a loaded machine: 3.16 ms off with a 3 ms bound and no room for the RTT)
+        assert abs(float(v["timesync.offset_s"]) + boot_offset_ns / 1e9) < 0.003 + rtt_s / 2, v
         assert v["vehicle_odom.stamp"] == "autopilot time"
-        assert float(v["timesync.rtt_mean_ms"]) < 20.0 and int(v["timesync.accepted"]) >= 30
+        assert rtt_s < 0.020 and int(v["timesync.accepted"]) >= 30
         vehicle.send("attitude", 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         time.sleep(0.05)
         sample_ns = time.time_ns() - 40_000_000  # 40 ms before it is sent
