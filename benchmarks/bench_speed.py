@@ -3,14 +3,14 @@ kernels against the NumPy implementation they replaced.
 
 The NumPy implementation no longer exists in the package (one implementation of each model),
 so the baseline is measured *in the same run* from the last NumPy commit (:data:`NUMPY_COMMIT`,
-checked out into a temporary ``git worktree`` and run in its own process): one flight, the
-experiment's simulation and the controller steps. The machine's speed varies by up to 2× from
-day to day for unchanged code, so only a same-run ratio says what the code gained; the issue's
-absolute targets were set on the NumPy figures the issue measured
-(``benchmarks/numpy_baseline.json``), so each target is also read as the speed-up over NumPy it
-asks for (e.g. ≤ 0.4 s for a flight NumPy flew in 19.3 s = ≥ 48×) and judged on today's same-run
-ratio. ``make compare`` with NumPy takes minutes: its baseline stays the recorded figure.
-Without git history (an installed copy) the recorded figures are the baseline.
+checked out into a temporary ``git worktree`` and run in its own processes): one flight, the
+experiment's simulation, the controller steps and ``adaptive-smc experiment --flights 12``.
+The machine's speed varies by up to 2× from day to day for unchanged code, so only a same-run
+ratio says what the code gained. The issue's absolute targets were set against the NumPy
+figures the issue measured (``benchmarks/numpy_baseline.json``), so each target is also read
+as the speed-up over NumPy it asks for (≤ 0.4 s for a flight NumPy flew in 19.3 s: ≥ 48×) and
+judged on today's same-run ratio. ``compare`` with NumPy takes many minutes: its baseline stays
+the recorded figure. Without git history (an installed copy) the recorded figures are all.
 
 Cold figures use an empty kernel cache (a fresh ``ADAPTIVE_SMC_CACHE_DIR``) in a new process;
 warm ones a filled cache (a new process that loads the kernels) and, in-process, the second call.
@@ -98,6 +98,11 @@ def numpy_figures_now() -> dict[str, float] | None:
             result = subprocess.run([sys.executable, "-c", NUMPY_FIGURES], cwd=tree, env=env,
                                     check=True, capture_output=True, text=True)
             figures = json.loads(result.stdout.splitlines()[-1])
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "adaptive_smc.cli", "experiment", "--flights",
+                            "12", "--out", str(Path(tmp) / "experiment")], cwd=tree, env=env,
+                           check=True, capture_output=True)
+            figures["experiment_cli_s"] = time.perf_counter() - t0
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
                            check=False, capture_output=True)
