@@ -14,9 +14,9 @@ OUT     ?= results/
 # Extra pytest arguments, e.g.  make test PYTEST_ARGS='-m "not slow" -x'
 PYTEST_ARGS ?=
 # pytest-xdist worker processes of make test, a test file per worker at a time (the longest
-# files first); 2 (the default, what CI runs) halves the time; 0 = one process
-# (docs/design.md, "Test suite in two processes").
-TEST_WORKERS ?= 2
+# files first); 3 (the default, what CI runs) cuts the time to about a third; 0 = one process
+# (docs/design.md, "Test suite in worker processes").
+TEST_WORKERS ?= 3
 
 # Environment for everything that runs from the venv: only the venv's ROS (the PyPI wheels,
 # whose ament index lives in the venv prefix), never a sourced /opt/ros underlay, whose
