@@ -56,6 +56,20 @@ def _batch_key(spec: FlightSpec, duration_s: float) -> tuple:
             c.formulation, c.rbf, c.vehicle, duration_s)
 
 
+def _split(indices: list[int], workers: int) -> list[list[int]]:
+    """``indices`` in ``workers`` near-equal runs (fewer when there are fewer flights): the
+    paper's 36 flights share one batch key, and one batch would keep all but one worker idle.
+    A flight's result does not depend on its batch (:func:`~.batch.build_controller`)."""
+    parts = max(1, min(workers, len(indices)))
+    size, extra = divmod(len(indices), parts)
+    out, start = [], 0
+    for n in range(parts):
+        stop = start + size + (n < extra)
+        out.append(indices[start:stop])
+        start = stop
+    return out
+
+
 def prepare_output(out_dir: Path, subdirs: tuple[str, ...] = ("bags", "figures"),
                    result_file: str = "summary.json") -> None:
     """Create ``out_dir`` and fresh ``subdirs``, check it is writable, drop a stale
@@ -126,8 +140,8 @@ def run_experiment(cases: list[FlightCase], flights: int, out_dir: Path, seed: i
                   else stack.enter_context(flight_executor(workers, cluster)))
         if progress is not None:
             progress("simulate", 0.0)
-        batches = {remote.submit(simulate_batch, [specs[i] for i in indices], key[-1]): indices
-                   for key, indices in groups.items()}
+        batches = {remote.submit(simulate_batch, [specs[i] for i in part], key[-1]): part
+                   for key, indices in groups.items() for part in _split(indices, workers)}
         bags: list[Future] = []
         done_flights = 0
         for future in as_completed(batches):
