@@ -68,13 +68,16 @@ def _command(bridge: MavlinkBridge, stamp_ns: int, yaw_enu_rad: float, thrust_n:
     bridge.submit_thrust(stamp_ns, thrust_n)
 
 
-def _last_setpoint_after(vehicle: ScriptedAutopilot, t_s: float, timeout_s: float = 2.0):
-    """The newest SET_ATTITUDE_TARGET received after ``t_s`` — take ``t_s`` *after* submitting
-    a command: the stream then only re-sends that command (an idle setpoint could slip in
-    between a time taken before the command and its submission)."""
+def _last_setpoint_after(vehicle: ScriptedAutopilot, t_s: float, timeout_s: float = 2.0,
+                         where=lambda msg: True):
+    """The newest SET_ATTITUDE_TARGET received after ``t_s`` (and, if given, ``where`` it holds)
+    — take ``t_s`` *after* submitting a command: the stream then only re-sends that command (an
+    idle setpoint could slip in between a time taken before the command and its submission).
+    Times are the vehicle thread's receipt times: under load an idle setpoint sent before the
+    command can still be read after ``t_s``; ``where`` picks the command's own setpoints."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        late = [m for t, m in vehicle.received["SET_ATTITUDE_TARGET"] if t > t_s]
+        late = [m for t, m in vehicle.received["SET_ATTITUDE_TARGET"] if t > t_s and where(m)]
         if late:
             return late[-1]
         time.sleep(0.01)
@@ -390,13 +393,18 @@ def test_body_rate_mode_sends_all_three_rates_from_the_attitude_error(pair):
     _command(bridge, 1, math.pi / 2, 8.0)  # no ATTITUDE yet: refused and counted
     assert bridge.status().counters.commands_rejected == 1
     vehicle.send("attitude", 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # level, facing north (NED 0)
-    time.sleep(0.2)
+    # until the bridge has it (a fixed 0.2 s was too short under load in a clean-clone CI run:
+    # the command was refused for want of an ATTITUDE and the idle setpoint came back)
+    deadline = time.monotonic() + 5.0
+    while bridge.telemetry.attitude_enu_flu_wxyz is None and time.monotonic() < deadline:
+        time.sleep(0.01)
     roll = 0.1  # the reference: roll right-wing-down 0.1 rad (FLU), facing north
     q = (math.cos(math.pi / 4) * math.cos(roll / 2), math.cos(math.pi / 4) * math.sin(roll / 2),
          math.sin(math.pi / 4) * math.sin(roll / 2), math.sin(math.pi / 4) * math.cos(roll / 2))
     bridge.submit_attitude(2, q)
     bridge.submit_thrust(2, 8.0)
-    sp = _last_setpoint_after(vehicle, time.monotonic())
+    assert bridge.status().counters.commands_rejected == 1, bridge.status()  # this one taken
+    sp = _last_setpoint_after(vehicle, time.monotonic(), where=lambda m: m.thrust > 0.0)
     assert sp.type_mask == 128  # ATTITUDE_IGNORE only: the three rates are used together
     assert sp.body_roll_rate == pytest.approx(6.5 * roll, rel=0.05)  # FLU x = FRD x
     assert abs(sp.body_pitch_rate) < 1e-3 and abs(sp.body_yaw_rate) < 1e-3
