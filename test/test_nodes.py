@@ -644,11 +644,22 @@ def test_settling_is_judged_on_the_settle_topic_not_on_the_odometry_flown(
                 estimate_pub.publish(pose(estimate_z(time.monotonic())))
             time.sleep(0.02)
 
-    fly(2.5)  # no estimate at all
-    assert latest().get("odometry_fresh") == "True", latest()
+    def fly_until(what: str, condition, estimate_z=None) -> None:
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while not condition(latest()):
+            assert time.monotonic() < deadline, f"{what} never came: {latest()}"
+            fly(0.1, estimate_z)
+
+    # both publishers matched before anything is judged (a clean-clone CI run under load
+    # judged the first 2.5 s of a not yet matched `odom`)
+    wait_until(lambda: odom_pub.get_subscription_count() and
+               estimate_pub.get_subscription_count(), START_TIMEOUT_S, "the controller matched")
+    fly_until("fresh odometry", lambda v: v.get("odometry_fresh") == "True")  # no estimate
+    fly(2.5)  # steady odometry well past settle_s, still no estimate at all
     assert latest()["ready"] == "False", latest()
     start = time.monotonic()
     fly(2.5, lambda t: 0.3 * (t - start))  # converging: 0.3 m/s
     assert latest()["ready"] == "False", latest()
-    fly(2.5, lambda t: 0.75)  # converged
-    assert latest()["ready"] == "True", latest()
+    fly(1.5, lambda t: 0.75)  # converged, for longer than settle_s
+    fly_until("ready on the settled estimate", lambda v: v.get("ready") == "True",
+              lambda t: 0.75)
