@@ -36,7 +36,10 @@ def pytest_collection_modifyitems(config, items) -> None:
     file's tests in their own order: ``make test`` hands a whole file to each of its
     pytest-xdist workers (``--dist loadfile``) in this order, so the long files start at once
     and the short ones fill the end instead of one long file running alone at the end
-    (longest-processing-time scheduling).
+    (longest-processing-time scheduling). Files with ``realtime`` tests come last of all: they
+    judge flights on the wall clock, and at the end the other workers run out of work, so the
+    machine is quiet for them (first in the order, the MAVLink closed-loop flight could not hold
+    real time in three of four clean-clone CI runs with three workers and skipped).
 
     The ``sitl`` tier (real autopilot binaries, minutes per flight) is opt-in: it runs only
     when asked for with ``-m sitl`` (``make sitl-test``); otherwise its tests are skipped with
@@ -45,10 +48,18 @@ def pytest_collection_modifyitems(config, items) -> None:
 
     recorded = json.loads(DURATIONS.read_text()) if DURATIONS.exists() else {}
     cost: dict[str, float] = {}
+    realtime: set[str] = set()
     for item in items:
         name = Path(item.fspath.strpath).name
         cost[name] = recorded.get(name, cost.get(name, 0.0) + UNKNOWN_TEST_COST_S)
-    items.sort(key=lambda item: -cost[Path(item.fspath.strpath).name])  # stable sort
+        if "realtime" in item.keywords:
+            realtime.add(name)
+
+    def order(item) -> tuple[bool, float]:
+        name = Path(item.fspath.strpath).name
+        return name in realtime, -cost[name]
+
+    items.sort(key=order)  # stable sort
     if "sitl" in (config.getoption("-m") or ""):
         return
     skip = pytest.mark.skip(reason="opt-in SITL tier: run it with `make sitl-test` (needs "

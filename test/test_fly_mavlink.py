@@ -48,7 +48,7 @@ from adaptive_smc.params.case_file import load_case
 from adaptive_smc.sim.batch import simulate_batch
 from adaptive_smc.sim.experiment import flight_specs
 
-pytestmark = [pytest.mark.ros, pytest.mark.mavlink, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.mavlink, pytest.mark.slow, pytest.mark.realtime]
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "config" / "case3_wall_adaptive.yaml"
 DURATION_S = 12.0
