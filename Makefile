@@ -14,9 +14,10 @@ OUT     ?= results/
 # Extra pytest arguments, e.g.  make test PYTEST_ARGS='-m "not slow" -x'
 PYTEST_ARGS ?=
 # pytest-xdist worker processes of make test, a test file per worker at a time (the longest
-# files first); 3 (the default, what CI runs) cuts the time to about a third; 0 = one process
+# files first); 2 (the default, what CI runs) halves the time; 3 is faster still but loads the
+# two cores so that wall-clock tests race more often; 0 = one process
 # (docs/design.md, "Test suite in worker processes").
-TEST_WORKERS ?= 3
+TEST_WORKERS ?= 2
 
 # Environment for everything that runs from the venv: only the venv's ROS (the PyPI wheels,
 # whose ament index lives in the venv prefix), never a sourced /opt/ros underlay, whose

@@ -54,7 +54,7 @@ T = TypeVar("T")
 
 
 XDIST_DOMAIN_SLOTS = 3
-"""pytest-xdist workers that get a domain of their own (``make test`` runs three)."""
+"""pytest-xdist workers that get a domain of their own (``make test`` runs two)."""
 
 
 def session_domain_id() -> int:

@@ -72,7 +72,12 @@ class Endpoint:
     def _receive(self) -> None:
         while self._running:
             msg = self.conn.recv_match(blocking=True, timeout=0.05)
-            if msg is not None and msg.get_type() != "BAD_DATA":
+            # the double sends only messages of the dialect: bytes it cannot parse or of an
+            # unknown id came from elsewhere (a clean-clone CI run with three workers logged a
+            # MAVLink_unknown here before the double had said anything: another test's sender
+            # still aiming at a port number reused since)
+            if msg is not None and msg.get_type() != "BAD_DATA" \
+                    and not msg.get_type().startswith("UNKNOWN"):
                 with self._lock:
                     self.log.append((time.monotonic(), msg))
 
