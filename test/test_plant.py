@@ -8,11 +8,14 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from adaptive_smc.core.aerodynamics.ground_effect import GroundEffectParams, ground_effect_gain
 from adaptive_smc.core.aerodynamics.turbulence import GustParams, TurbulenceParams
 from adaptive_smc.core.aerodynamics.wall_effect import WallParams
 from adaptive_smc.core.controllers.asmc import ControllerParams
+from adaptive_smc.core.noise import CHUNK
 from adaptive_smc.core.plant.rigid_body import OMEGA, QUAT, ROTOR, VEL
 from adaptive_smc.core.plant.sensors import SensorParams
 from adaptive_smc.core.plant.simulator import BatchPlant, PlantParams
@@ -266,11 +269,12 @@ def test_ground_height_shifts_the_ground_effect_once() -> None:
     assert truth_z(0.5, 0.75) == pytest.approx(truth_z(0.0, 0.25), rel=1e-12)
 
 
-@pytest.mark.parametrize("runs", [[700], [3, 509, 1, 250], [1] * 40 + [600]])
+@pytest.mark.parametrize("runs", [[CHUNK + 188], [3, CHUNK - 3, 1, 250], [1] * 40 + [CHUNK]])
 def test_many_steps_at_once_are_bit_identical_to_single_steps(runs: list[int]) -> None:
     """``step(n)`` (one kernel call per stretch of the noise chunks, as the headless loop takes
     the steps between two samples) equals ``n`` single steps exactly, across chunk refills
-    (512 samples), in turbulence with a wall and ground effect, and with a changing command."""
+    (every ``CHUNK`` samples), in turbulence with a wall and ground effect, and with a changing
+    command."""
     params = PlantParams(turbulence=TurbulenceParams(), gusts=GustParams(enabled=True),
                          wall=WallParams(enabled=True, point_m=(0.5, 0.0)))
     many, single = (BatchPlant([params, params], [3, 4]) for _ in range(2))
@@ -286,10 +290,35 @@ def test_many_steps_at_once_are_bit_identical_to_single_steps(runs: list[int]) -
         np.testing.assert_array_equal(many.true_disturbance, single.true_disturbance)
 
 
+@settings(max_examples=30, deadline=None)
+@given(chunk=st.integers(1, 700), takes=st.lists(st.integers(1, 300), min_size=1, max_size=8))
+def test_a_noise_stream_draws_the_same_series_whatever_its_chunk_size(chunk: int,
+                                                                      takes: list[int]) -> None:
+    """The chunk size is speed only: any chunking and any consumption pattern hand out the
+    series that one draw of the whole length gives (what makes ``CHUNK`` free to change), and
+    streams drawn together are each their own generator's series."""
+    from adaptive_smc.core.noise import NormalStream, stream_rng
+
+    stream = NormalStream([7, 8], {"gusts": 3, "turbulence": 2}, chunk=chunk)
+    got = []
+    for take in takes:
+        while take > 0:
+            run = min(take, stream.available())
+            k = stream.consume(run)
+            got.append(stream.buffer[k:k + run])
+            take -= run
+    series = np.concatenate(got)
+    for flight, seed in enumerate((7, 8)):  # each stream its own generator, side by side
+        for name, columns in (("gusts", slice(0, 3)), ("turbulence", slice(3, 5))):
+            whole = stream_rng(seed, name).standard_normal((series.shape[0], columns.stop
+                                                            - columns.start))
+            np.testing.assert_array_equal(series[:, flight, columns], whole)
+
+
 def test_a_noise_stream_refuses_to_hand_out_more_than_its_chunk_holds() -> None:
     from adaptive_smc.core.noise import NormalStream
 
-    stream = NormalStream([1], "turbulence", 6, chunk=8)
+    stream = NormalStream([1], {"turbulence": 6}, chunk=8)
     assert stream.available() == 8
     assert stream.consume(5) == 0 and stream.consume(3) == 5
     assert stream.available() == 8  # refilled

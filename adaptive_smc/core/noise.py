@@ -3,8 +3,9 @@
 Each flight owns its generators (``numpy.random.default_rng`` on a ``SeedSequence`` spawned per
 stream), so a flight's noise depends only on its seed and the stream's name — not on which
 other flights share its batch or on whether another effect is switched on. Draws are made in
-fixed-size chunks for speed; the chunking is part of the determinism contract (same seed, same
-chunk size → bit-identical series).
+chunks for speed; the chunk size does not change the series (a ``Generator`` keeps no state
+between calls but its bit generator's, so n draws in any chunking are the same n numbers:
+``test/test_plant.py``).
 """
 
 from __future__ import annotations
@@ -20,25 +21,34 @@ def stream_rng(seed: int, stream: str) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([int(seed), key]))
 
 
+CHUNK = 4096
+"""Default draws per refill and flight: eight simulated seconds of the 500-Hz physics, 295 kB
+per flight of the widest stream (nine numbers a draw); a refill costs a generator call per
+flight and a stack, so fewer refills are faster."""
+
+
 class NormalStream:
-    """Standard-normal draws ``(B, width)`` per call, one generator per flight.
+    """Standard-normal draws ``(B, width)`` per call from one or more named streams, one
+    generator per flight and stream.
 
     Args:
         seeds: one seed per flight (B,).
-        stream: stream name, e.g. ``"turbulence"``.
-        width: numbers per flight per draw.
-        chunk: draws generated at once per flight.
+        streams: stream name → numbers per flight per draw, e.g. ``{"turbulence": 6}``; the
+            streams' columns lie side by side in this order (``width`` their sum). Streams
+            drawn together stay independent (each has its own generator) and share one
+            counter, so a kernel reads all of them at one index.
+        chunk: draws generated at once per flight (speed only: :data:`CHUNK`).
 
     Attributes:
         buffer: ``(chunk, B, width)`` the current chunk; compiled kernels read their sample
             ``buffer[k]`` at the index :meth:`next_index` returned.
     """
 
-    def __init__(self, seeds: list[int], stream: str, width: int, chunk: int = 512) -> None:
-        self._rngs = [stream_rng(s, stream) for s in seeds]
-        self._width = width
+    def __init__(self, seeds: list[int], streams: dict[str, int], chunk: int = CHUNK) -> None:
+        self._rngs = [[(stream_rng(s, name), width) for name, width in streams.items()]
+                      for s in seeds]
         self._chunk = chunk
-        self.buffer = np.empty((0, len(seeds), width))
+        self.buffer = np.empty((0, len(seeds), sum(streams.values())))
         self._next = 0
 
     def next_index(self) -> int:
@@ -52,7 +62,8 @@ class NormalStream:
         the buffer after this call)."""
         if self._next >= self.buffer.shape[0]:
             self.buffer = np.stack(
-                [rng.standard_normal((self._chunk, self._width)) for rng in self._rngs], axis=1)
+                [np.hstack([rng.standard_normal((self._chunk, width)) for rng, width in flight])
+                 for flight in self._rngs], axis=1)
             self._next = 0
         return self.buffer.shape[0] - self._next
 

@@ -160,11 +160,16 @@ def simulate_batch(flights: list[FlightSpec], duration_s: float,
     sample = step = 0
     while step < total_steps:
         if step % per_sample == 0 and sample < n:
-            pending.append((step + delay_steps, sample, plant.measure(),
-                            plant.true_disturbance.copy(), dropouts.lost()))
+            # the sample and the true disturbance go straight into the log's row
+            odom = plant.measure(Odometry(log["position_m"][sample],
+                                          log["orientation_wxyz"][sample],
+                                          log["velocity_body_mps"][sample],
+                                          log["angular_velocity_body_radps"][sample]))
+            log["true_disturbance"][sample] = plant.true_disturbance
+            pending.append((step + delay_steps, sample, odom, dropouts.lost()))
             sample += 1
         while pending and pending[0][0] == step:
-            _, k, odom, truth, lost = pending.popleft()
+            _, k, odom, lost = pending.popleft()
             if lost:
                 lost_samples += 1
             else:
@@ -175,7 +180,7 @@ def simulate_batch(flights: list[FlightSpec], duration_s: float,
                                             ref.yaw_rate_radps[k])
                 out = controller.update(float(stamps_s[k]), state, reference)
                 plant.set_rotor_command(out.rotor_thrust_n)
-            _log_row(log, k, odom, truth, out)
+            _log_command(log, k, out)
             saturated += out.saturated
             if progress is not None and k >= next_report:
                 progress(k / n)
@@ -213,17 +218,13 @@ def simulate_batch(flights: list[FlightSpec], duration_s: float,
                        final_weights=weights)
 
 
-def _log_row(log: dict[str, np.ndarray], k: int, odom: Odometry, truth: np.ndarray,
-             out: ControlOutput) -> None:
-    """Row ``k`` of the log: the odometry sample (delivered or lost: the vehicle's measured
-    error counts either way), the plant's true disturbance and the command on the rotors."""
-    log["position_m"][k] = odom.position_m
-    log["orientation_wxyz"][k] = odom.orientation_wxyz
-    log["velocity_body_mps"][k] = odom.velocity_body_mps
-    log["angular_velocity_body_radps"][k] = odom.angular_velocity_body_radps
-    log["true_disturbance"][k] = truth
-    log["force_body_n"][k] = 0.0
-    log["force_body_n"][k, :, 2] = out.thrust_n
+def _log_command(log: dict[str, np.ndarray], k: int, out: ControlOutput) -> None:
+    """The command on the rotors into row ``k`` of the log, beside sample ``k`` (delivered or
+    lost: the vehicle's measured error counts either way) and the true disturbance, which the
+    loop wrote when it took the sample."""
+    force = log["force_body_n"][k]
+    force[:, :2] = 0.0
+    force[:, 2] = out.thrust_n
     log["torque_body_nm"][k] = out.torque_nm
     log["attitude_reference_wxyz"][k] = out.attitude_reference_wxyz
     log["disturbance_estimate"][k] = out.disturbance_estimate

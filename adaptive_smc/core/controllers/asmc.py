@@ -291,18 +291,17 @@ class AdaptiveSlidingModeController:
                   reference.acceleration_mps2, reference.yaw_rad, reference.yaw_rate_radps,
                   self._table, self._model, self._centres, self._scale, self._offset,
                   self._exponent_gain, self._weights, self._filters, dt_adapt, out, flags)
-        return ControlOutput(
-            thrust_n=out[_THRUST_VIEW],
-            torque_nm=out[_TORQUE_VIEW],
-            rotor_thrust_n=out[_ROTORS_VIEW],
-            attitude_reference_wxyz=out[_QUAT_VIEW],
-            euler_reference_rad=out[_EULER_REF_VIEW],
-            disturbance_estimate=out[_ESTIMATE_VIEW],
-            sliding_surface=out[_SURFACE_VIEW],
-            slack=out[_SLACK_VIEW],
-            saturated=flags[_SATURATED_VIEW],
-            guarded=flags[_GUARDED_VIEW],
-        )
+        return ControlOutput(  # positional: a third of the keyword call's cost
+            out[_THRUST_VIEW],
+            out[_TORQUE_VIEW],
+            out[_ROTORS_VIEW],
+            out[_QUAT_VIEW],
+            out[_EULER_REF_VIEW],
+            out[_ESTIMATE_VIEW],
+            out[_SURFACE_VIEW],
+            out[_SLACK_VIEW],
+            flags[_SATURATED_VIEW],
+            flags[_GUARDED_VIEW])
 
 
 def _parameter_table(params: list[ControllerParams]) -> np.ndarray:

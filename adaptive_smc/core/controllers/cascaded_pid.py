@@ -432,15 +432,14 @@ class CascadedPIDController:
                       self._accel_filtered, self._last_velocity, self._saturated, att.integral,
                       att.last_rate, att.rate_setpoint, att.attitude_invalid, att.rate_invalid,
                       out, flags)
-        return ControlOutput(
-            thrust_n=out[_THRUST_N],
-            torque_nm=out[_TORQUE_NM],
-            rotor_thrust_n=out[_ROTOR_THRUST_N],
-            attitude_reference_wxyz=out[_ATTITUDE_REFERENCE],
-            euler_reference_rad=out[_EULER_REFERENCE],
-            disturbance_estimate=out[_DISTURBANCE_ESTIMATE],
-            sliding_surface=out[_SLIDING_SURFACE],
-            slack=out[_SLACK],
-            saturated=flags[_SATURATED],
-            guarded=flags[_GUARDED],
-        )
+        return ControlOutput(  # positional: a third of the keyword call's cost
+            out[_THRUST_N],
+            out[_TORQUE_NM],
+            out[_ROTOR_THRUST_N],
+            out[_ATTITUDE_REFERENCE],
+            out[_EULER_REFERENCE],
+            out[_DISTURBANCE_ESTIMATE],
+            out[_SLIDING_SURFACE],
+            out[_SLACK],
+            flags[_SATURATED],
+            flags[_GUARDED])

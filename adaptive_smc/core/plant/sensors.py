@@ -144,13 +144,16 @@ def measure_odometry(state: np.ndarray, noise: np.ndarray, sigma: np.ndarray, ra
 
 
 @kernel
-def accumulate_velocity_error(velocity_world: np.ndarray, state: np.ndarray,
-                              squared_error: np.ndarray) -> None:
-    """``squared_error`` (B,) += ‖v_measured − v_true‖² per flight (true: ``state`` (B, 17))."""
+def report_velocity(velocity_world: np.ndarray, state: np.ndarray, orientation_wxyz: np.ndarray,
+                    squared_error: np.ndarray, velocity_body: np.ndarray) -> None:
+    """The reported velocity of B flights: ``squared_error`` (B,) += ‖v_measured − v_true‖²
+    (true: ``state`` (B, 17)), and ``velocity_body`` (B, 3) = Rᵀ v_measured, R of the measured
+    attitude ``orientation_wxyz`` (B, 4) (the nav_msgs twist convention)."""
     for i in range(state.shape[0]):
         d0, d1, d2 = (velocity_world[i, 0] - state[i, 3], velocity_world[i, 1] - state[i, 4],
                       velocity_world[i, 2] - state[i, 5])
         squared_error[i] += d0 * d0 + d1 * d1 + d2 * d2
+    rotate_vectors(orientation_wxyz, velocity_world, True, velocity_body)
 
 
 class ViconOdometry:
@@ -165,7 +168,7 @@ class ViconOdometry:
         self._sigma = np.array([(p.position_noise_m, p.attitude_noise_rad, p.gyro_noise_radps)
                                 for p in params], dtype=float)
         self._rate_hz = float(params[0].rate_hz)
-        self._noise = NormalStream(seeds, "odometry", 9)
+        self._noise = NormalStream(seeds, {"odometry": 9})
         self._last_position = np.zeros((len(params), 3))
         self._pose_only = np.array([p.pose_only for p in params])[:, None]
         self._twist = (PoseTwistEstimator(len(params), self._rate_hz)
@@ -176,31 +179,40 @@ class ViconOdometry:
     def load_kernels(self, state: np.ndarray) -> None:
         """Compile (or load) the sampling kernels with scratch outputs (no noise consumed)."""
         b = state.shape[0]
-        position, q, velocity, omega = (np.empty((b, 3)), np.empty((b, 4)), np.empty((b, 3)),
-                                        np.empty((b, 3)))
+        scratch = Odometry(np.empty((b, 3)), np.empty((b, 4)), np.empty((b, 3)),
+                           np.empty((b, 3)))
+        velocity = np.empty((b, 3))
         measure_odometry(state, np.zeros((b, 9)), self._sigma, self._rate_hz,
-                         self._last_position.copy(), True, position, q, velocity, omega)
-        accumulate_velocity_error(velocity, state, np.zeros(b))
-        rotate_vectors(q, velocity, True, np.empty((b, 3)))
+                         self._last_position.copy(), True, scratch.position_m,
+                         scratch.orientation_wxyz, velocity, scratch.angular_velocity_body_radps)
+        report_velocity(velocity, state, scratch.orientation_wxyz, np.zeros(b),
+                        scratch.velocity_body_mps)
+        rotate_vectors(scratch.orientation_wxyz, velocity, False, np.empty((b, 3)))
 
-    def sample(self, state: np.ndarray) -> Odometry:
-        """Measure ``state`` (B, 17); the first sample's velocity is the true velocity."""
+    def sample(self, state: np.ndarray, into: Odometry | None = None) -> Odometry:
+        """Measure ``state`` (B, 17); the first sample's velocity is the true velocity.
+
+        ``into``: arrays to write the sample into (the headless loop passes its log rows);
+        new arrays when None. Returns the sample (``into`` when given)."""
         b = state.shape[0]
-        position, q, velocity_world, omega = (np.empty((b, 3)), np.empty((b, 4)),
-                                              np.empty((b, 3)), np.empty((b, 3)))
+        odom = into if into is not None else Odometry(np.empty((b, 3)), np.empty((b, 4)),
+                                                      np.empty((b, 3)), np.empty((b, 3)))
+        velocity_world = np.empty((b, 3))
         measure_odometry(state, self._noise.draw(), self._sigma, self._rate_hz,
-                         self._last_position, self._samples == 0, position, q, velocity_world,
-                         omega)
+                         self._last_position, self._samples == 0, odom.position_m,
+                         odom.orientation_wxyz, velocity_world, odom.angular_velocity_body_radps)
         if self._twist is not None:
-            self._twist.update(self._samples / self._rate_hz, position, q)
+            self._twist.update(self._samples / self._rate_hz, odom.position_m,
+                               odom.orientation_wxyz)
             velocity_world = np.where(self._pose_only, self._twist.velocity_world_mps,
                                       velocity_world)
-            omega = np.where(self._pose_only, self._twist.angular_velocity_body_radps, omega)
+            odom.angular_velocity_body_radps[:] = np.where(
+                self._pose_only, self._twist.angular_velocity_body_radps,
+                odom.angular_velocity_body_radps)
         self._samples += 1
-        accumulate_velocity_error(velocity_world, state, self._velocity_sq_error)
-        velocity_body = np.empty((b, 3))
-        rotate_vectors(q, velocity_world, True, velocity_body)  # Rᵀ v
-        return Odometry(position, q, velocity_body, omega)
+        report_velocity(velocity_world, state, odom.orientation_wxyz, self._velocity_sq_error,
+                        odom.velocity_body_mps)
+        return odom
 
     def velocity_rms_error_mps(self) -> np.ndarray:
         """Per flight (B,), the RMS over the samples and the three axes of the reported

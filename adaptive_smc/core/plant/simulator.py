@@ -16,7 +16,7 @@ All of it is one compiled kernel call for any number of steps under the same rot
 (:func:`step_flights`, a loop over the flights and steps of scalar arithmetic;
 :mod:`adaptive_smc.core.jit`): the headless loop takes the steps between two odometry samples
 at once. The random streams stay in Python: each
-flight's turbulence and gust noise is drawn from its own generator in chunks
+flight's turbulence and gust noise is drawn from its own generators in chunks
 (:class:`~adaptive_smc.core.noise.NormalStream`), and the kernel reads the step's sample from
 the chunk.
 
@@ -292,23 +292,22 @@ def hold_command(rotor_thrust_n: np.ndarray, command_n: np.ndarray) -> None:
 @kernel
 def step_flights(n_steps: int, dt_s: float, ground_model: int, state: np.ndarray,
                  rotor_cmd_n: np.ndarray, vehicle: np.ndarray, environment: np.ndarray,
-                 random: np.ndarray, turbulence_noise: np.ndarray, turbulence_k: int,
-                 gust_noise: np.ndarray, gust_k: int, held: np.ndarray, status: np.ndarray,
-                 crash_code: np.ndarray) -> None:
+                 random: np.ndarray, noise: np.ndarray, noise_k: int, held: np.ndarray,
+                 status: np.ndarray, crash_code: np.ndarray) -> None:
     """``n_steps`` physics steps of every flight under the same rotor commands, in place
     (module docstring, steps 1–4 each step).
 
     Args:
-        n_steps: steps to take; step ``s`` reads noise sample ``turbulence_k + s`` and
-            ``gust_k + s`` (the caller keeps them inside the chunks).
+        n_steps: steps to take; step ``s`` reads noise sample ``noise_k + s`` (the caller
+            keeps it inside the chunk).
         dt_s: physics step [s].
         ground_model: :attr:`~..aerodynamics.ground_effect.GroundEffectParams.model_index`.
         state: (B, 17) states; rotor_cmd_n: (B, 4) rotor commands [N].
         vehicle, environment: (B, ·) per-flight constants (:func:`~.rigid_body.vehicle_table`,
             :func:`environment_table`).
         random: (B, 9) turbulence and gust values (columns ``OU_*``), advanced here.
-        turbulence_noise, gust_noise: (chunk, B, 6) and (chunk, B, 3) standard-normal chunks;
-            turbulence_k, gust_k: the first step's sample in each.
+        noise: (chunk, B, 9) standard-normal chunk of both processes (columns ``OU_*``);
+            noise_k: the first step's sample.
         held: (B, 16) environment held over the step (``H_*``), re-evaluated at the new state.
         status: (B, 2) bool: crashed, standing; crash_code: (B,) index of
             :data:`CRASH_CAUSES` of a crashed flight (a crash freezes the flight).
@@ -329,11 +328,11 @@ def step_flights(n_steps: int, dt_s: float, ground_model: int, state: np.ndarray
             for j in range(OU_GUSTS - OU_TURBULENCE):
                 random[i, OU_TURBULENCE + j] = ornstein_uhlenbeck_step(
                     random[i, OU_TURBULENCE + j], e[E_TURBULENCE_A], e[E_TURBULENCE_B],
-                    turbulence_noise[turbulence_k + s, i, j])
+                    noise[noise_k + s, i, OU_TURBULENCE + j])
             for j in range(OU_COLUMNS - OU_GUSTS):
                 random[i, OU_GUSTS + j] = ornstein_uhlenbeck_step(
                     random[i, OU_GUSTS + j], e[E_GUST_A], e[E_GUST_B],
-                    gust_noise[gust_k + s, i, j])
+                    noise[noise_k + s, i, OU_GUSTS + j])
             below_ground, at_wall = evaluate_environment(ground_model, y, vehicle[i], e,
                                                          random[i], h)
             if crashed:
@@ -385,10 +384,10 @@ class BatchPlant:
         self.vehicle = vehicle_table([p.vehicle for p in params])
         self._ground_model = first.ground_effect.model_index
         self._environment = environment_table(params, self.dt_s)
-        self._turbulence_noise = NormalStream(seeds, "turbulence", OU_GUSTS - OU_TURBULENCE)
-        self._gust_noise = NormalStream(seeds, "gusts", OU_COLUMNS - OU_GUSTS)
-        # Both processes start in their stationary distribution.
-        self._random = np.hstack([self._turbulence_noise.draw(), self._gust_noise.draw()])
+        # One draw holds both processes' noise, in the columns of ``_random`` (``OU_*``).
+        self._noise = NormalStream(seeds, {"turbulence": OU_GUSTS - OU_TURBULENCE,
+                                           "gusts": OU_COLUMNS - OU_GUSTS})
+        self._random = self._noise.draw().copy()  # both start in their stationary distribution
         self._sensor = ViconOdometry([p.sensor for p in params], seeds)
         self.state = hover_state(self.vehicle,
                                  np.array([p.initial_position_m for p in params], dtype=float),
@@ -409,8 +408,7 @@ class BatchPlant:
         b = self.size
         step_flights(1, self.dt_s, self._ground_model, self.state.copy(),
                      self.rotor_command_n.copy(), self.vehicle, self._environment,
-                     self._random.copy(), np.zeros((1, b, OU_GUSTS - OU_TURBULENCE)), 0,
-                     np.zeros((1, b, OU_COLUMNS - OU_GUSTS)), 0, self._held.copy(),
+                     self._random.copy(), np.zeros((1, b, OU_COLUMNS)), 0, self._held.copy(),
                      self._status.copy(), self._crash_code.copy())
         self._sensor.load_kernels(self.state)
 
@@ -446,22 +444,21 @@ class BatchPlant:
 
     def step(self, n_steps: int = 1) -> None:
         """Advance every flight by ``n_steps`` physics steps under the rotor commands held now:
-        one :func:`step_flights` call for as many steps as the noise chunks hold (bit-identical
+        one :func:`step_flights` call for as many steps as the noise chunk holds (bit-identical
         to ``n_steps`` single steps)."""
-        turbulence, gusts = self._turbulence_noise, self._gust_noise
+        noise = self._noise
         while n_steps > 0:
-            run = min(n_steps, turbulence.available(), gusts.available())
-            turbulence_k, gust_k = turbulence.consume(run), gusts.consume(run)
+            run = min(n_steps, noise.available())
             step_flights(run, self.dt_s, self._ground_model, self.state, self.rotor_command_n,
-                         self.vehicle, self._environment, self._random, turbulence.buffer,
-                         turbulence_k, gusts.buffer, gust_k, self._held, self._status,
-                         self._crash_code)
+                         self.vehicle, self._environment, self._random, noise.buffer,
+                         noise.consume(run), self._held, self._status, self._crash_code)
             self.steps += run
             n_steps -= run
 
-    def measure(self) -> Odometry:
-        """An odometry sample of the current state (call once per odometry period)."""
-        return self._sensor.sample(self.state)
+    def measure(self, into: Odometry | None = None) -> Odometry:
+        """An odometry sample of the current state (call once per odometry period), written
+        into ``into``'s arrays when given (:meth:`.sensors.ViconOdometry.sample`)."""
+        return self._sensor.sample(self.state, into)
 
     def odometry_velocity_rms_error_mps(self) -> np.ndarray:
         """Per flight, the odometry velocity's RMS error against the truth so far [m/s]."""
