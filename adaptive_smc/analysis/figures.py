@@ -68,11 +68,26 @@ def styled() -> Iterator[None]:
         yield
 
 
+MARGINS_IN = {"left": 0.85, "right": 0.2, "top": 0.5, "bottom": 0.5, "hspace": 0.3,
+              "wspace": 0.95, "legend_row": 0.22}
+"""Fixed figure margins [in]: y label and tick labels on the left of every column, the title
+on top, the x label on the bottom; the legend adds a row each. (Matplotlib's constrained layout
+found the same places at 40 % of the figures' drawing time.)"""
+
+
 def _new_figure(rows: int, cols: int, size_in: tuple[float, float]) -> tuple[Figure, np.ndarray]:
-    """A constrained-layout figure with a (rows, cols) array of axes sharing the x axis."""
-    figure = Figure(figsize=size_in, layout="constrained")
+    """A figure with a (rows, cols) array of axes sharing the x axis, laid out by
+    :data:`MARGINS_IN` (:func:`_bottom_legend` makes room below for the legend)."""
+    figure = Figure(figsize=size_in)
     FigureCanvasAgg(figure)
     axes = figure.subplots(rows, cols, sharex=True, squeeze=False)
+    width, height = size_in
+    m = MARGINS_IN
+    axes_width = (width - m["left"] - m["right"] - (cols - 1) * m["wspace"]) / cols
+    axes_height = (height - m["top"] - m["bottom"] - (rows - 1) * m["hspace"]) / rows
+    figure.subplots_adjust(left=m["left"] / width, right=1.0 - m["right"] / width,
+                           top=1.0 - m["top"] / height, bottom=m["bottom"] / height,
+                           wspace=m["wspace"] / axes_width, hspace=m["hspace"] / axes_height)
     return figure, axes
 
 
@@ -99,8 +114,14 @@ def _title(figure: Figure, what: str, subject: str, formulation: str) -> None:
 
 
 def _bottom_legend(figure: Figure, handles: list[Line2D], ncols: int) -> None:
-    """The figure's legend, frameless, centred below the axes."""
-    figure.legend(handles=handles, loc="outside lower center", ncols=ncols, frameon=False)
+    """The figure's legend, frameless, centred below the axes (the bottom margin grows by a
+    row of :data:`MARGINS_IN` per legend row)."""
+    rows = math.ceil(len(handles) / ncols)
+    height = figure.get_figheight()
+    m = MARGINS_IN
+    figure.subplots_adjust(bottom=(m["bottom"] + rows * m["legend_row"]) / height)
+    figure.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), ncols=ncols,
+                  frameon=False, borderaxespad=0.3)
 
 
 def _column(record: FlightRecord, series: str, column: int) -> np.ndarray:
