@@ -32,6 +32,7 @@ height to ≥ ``min_height_m``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from ..jit import kernel
@@ -69,6 +70,13 @@ class GroundEffectParams:
 
 
 @kernel
+def _cube_of_root(x: float) -> float:
+    """``√x³`` as ``x √x``: a square root and a product instead of ``x ** 1.5`` (a general
+    power, ≈ 20 × dearer, and twelve of them per physics step); within 2 ulp of it."""
+    return x * math.sqrt(x)
+
+
+@kernel
 def ground_effect_gain(model: int, rotor_height_m: float, rotor_radius_m: float,
                        arm_length_m: float, body_coefficient: float, max_gain: float,
                        min_height_m: float) -> float:
@@ -91,8 +99,8 @@ def ground_effect_gain(model: int, rotor_height_m: float, rotor_radius_m: float,
         d2 = 2.0 * arm_length_m * arm_length_m
         b2 = arm_length_m * arm_length_m
         four_h2 = 4.0 * h * h
-        loss = (loss + r2 * h / (d2 + four_h2) ** 1.5
-                + 0.5 * r2 * h / (2.0 * d2 + four_h2) ** 1.5
-                + 2.0 * r2 * h / (b2 + four_h2) ** 1.5 * body_coefficient)
+        loss = (loss + r2 * h / _cube_of_root(d2 + four_h2)
+                + 0.5 * r2 * h / _cube_of_root(2.0 * d2 + four_h2)
+                + 2.0 * r2 * h / _cube_of_root(b2 + four_h2) * body_coefficient)
     denom = max(1.0 - loss, 1.0 / max_gain)
     return min(1.0 / denom, max_gain)
