@@ -315,6 +315,21 @@ def test_a_noise_stream_draws_the_same_series_whatever_its_chunk_size(chunk: int
             np.testing.assert_array_equal(series[:, flight, columns], whole)
 
 
+def test_a_stream_switched_off_reads_zeros_and_leaves_the_others_unchanged() -> None:
+    """A flight whose gusts are off draws no gust noise; its turbulence series and the other
+    flight's streams are those of the stream with everything on."""
+    from adaptive_smc.core.noise import NormalStream
+
+    widths = {"turbulence": 6, "gusts": 3}
+    every = NormalStream([1, 2], widths, chunk=16)
+    some = NormalStream([1, 2], widths, chunk=16, active=np.array([[True, False], [True, True]]))
+    for _ in range(40):  # across refills
+        a, b = every.draw(), some.draw()
+        np.testing.assert_array_equal(b[0, 6:], 0.0)
+        np.testing.assert_array_equal(b[0, :6], a[0, :6])
+        np.testing.assert_array_equal(b[1], a[1])
+
+
 def test_a_noise_stream_refuses_to_hand_out_more_than_its_chunk_holds() -> None:
     from adaptive_smc.core.noise import NormalStream
 

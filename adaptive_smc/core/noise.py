@@ -38,15 +38,21 @@ class NormalStream:
             drawn together stay independent (each has its own generator) and share one
             counter, so a kernel reads all of them at one index.
         chunk: draws generated at once per flight (speed only: :data:`CHUNK`).
+        active: optional (B, number of streams) bool: where False, that flight's stream is not
+            drawn and reads zeros (an effect switched off needs no noise; the other streams'
+            series do not change).
 
     Attributes:
         buffer: ``(chunk, B, width)`` the current chunk; compiled kernels read their sample
             ``buffer[k]`` at the index :meth:`next_index` returned.
     """
 
-    def __init__(self, seeds: list[int], streams: dict[str, int], chunk: int = CHUNK) -> None:
-        self._rngs = [[(stream_rng(s, name), width) for name, width in streams.items()]
-                      for s in seeds]
+    def __init__(self, seeds: list[int], streams: dict[str, int], chunk: int = CHUNK,
+                 active: np.ndarray | None = None) -> None:
+        on = np.ones((len(seeds), len(streams)), dtype=bool) if active is None else active
+        self._rngs = [[(stream_rng(s, name) if on[i, k] else None, width)
+                       for k, (name, width) in enumerate(streams.items())]
+                      for i, s in enumerate(seeds)]
         self._chunk = chunk
         self.buffer = np.empty((0, len(seeds), sum(streams.values())))
         self._next = 0
@@ -62,7 +68,9 @@ class NormalStream:
         the buffer after this call)."""
         if self._next >= self.buffer.shape[0]:
             self.buffer = np.stack(
-                [np.hstack([rng.standard_normal((self._chunk, width)) for rng, width in flight])
+                [np.hstack([np.zeros((self._chunk, width)) if rng is None
+                            else rng.standard_normal((self._chunk, width))
+                            for rng, width in flight])
                  for flight in self._rngs], axis=1)
             self._next = 0
         return self.buffer.shape[0] - self._next

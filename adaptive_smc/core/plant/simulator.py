@@ -384,9 +384,11 @@ class BatchPlant:
         self.vehicle = vehicle_table([p.vehicle for p in params])
         self._ground_model = first.ground_effect.model_index
         self._environment = environment_table(params, self.dt_s)
-        # One draw holds both processes' noise, in the columns of ``_random`` (``OU_*``).
-        self._noise = NormalStream(seeds, {"turbulence": OU_GUSTS - OU_TURBULENCE,
-                                           "gusts": OU_COLUMNS - OU_GUSTS})
+        # One draw holds both processes' noise, in the columns of ``_random`` (``OU_*``); a
+        # process switched off draws none (its values stay zero, and nothing reads them).
+        self._noise = NormalStream(
+            seeds, {"turbulence": OU_GUSTS - OU_TURBULENCE, "gusts": OU_COLUMNS - OU_GUSTS},
+            active=np.array([(p.turbulence.enabled, p.gusts.enabled) for p in params]))
         self._random = self._noise.draw().copy()  # both start in their stationary distribution
         self._sensor = ViconOdometry([p.sensor for p in params], seeds)
         self.state = hover_state(self.vehicle,
