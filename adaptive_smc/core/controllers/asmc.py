@@ -450,11 +450,16 @@ def asmc_law(cascaded: bool, x: np.ndarray, r: np.ndarray, g: np.ndarray, model:
         xi[6 + i] = x[i]
     rbf_features(xi, centres, scale, offset, exponent_gain, features)
     d = out[_ESTIMATE:_SURFACE]  # Δ̂ = λ̂ᵀH
-    for j in range(6):
-        acc = 0.0
-        for n in range(features.shape[0]):
-            acc += features[n] * weights[n, j]
-        d[j] = acc
+    d0 = d1 = d2 = d3 = d4 = d5 = 0.0  # six sums side by side, each in row order
+    for n in range(features.shape[0]):
+        h, row = features[n], weights[n]
+        d0 += h * row[0]
+        d1 += h * row[1]
+        d2 += h * row[2]
+        d3 += h * row[3]
+        d4 += h * row[4]
+        d5 += h * row[5]
+    d[0], d[1], d[2], d[3], d[4], d[5] = d0, d1, d2, d3, d4, d5
 
     s = out[_SURFACE:]  # S = ė + K e, Eq. (15)
     e_p = (x[0] - r[0], x[1] - r[1], x[2] - r[2])

@@ -119,6 +119,11 @@ def prediction_error(state: np.ndarray, rates: np.ndarray, features: np.ndarray,
         for i in range(n_features):
             feature_in = features[i] if k == 0 else state[base - stage + 12 + i]
             state[base + 12 + i] += alpha * (feature_in - state[base + 12 + i])
+    predicted = np.zeros(6)  # λ̂ᵀ H_f: six sums side by side, each in row order
+    for i in range(n_features):
+        h, row = state[last + 12 + i], weights[i]
+        for j in range(6):
+            predicted[j] += row[j] * h
     for j in range(6):
         state[_MODEL_ACTING + j] += lag * (state[_MODEL_LAST + j] - state[_MODEL_ACTING + j])
         velocity_in, model_in, increment = rates[j], state[_MODEL_ACTING + j], 0.0
@@ -128,10 +133,7 @@ def prediction_error(state: np.ndarray, rates: np.ndarray, features: np.ndarray,
             state[base + j] += increment
             state[base + 6 + j] += alpha * (model_in - state[base + 6 + j])
             velocity_in, model_in = state[base + j], state[base + 6 + j]
-        predicted = 0.0
-        for i in range(n_features):
-            predicted += weights[i, j] * state[last + 12 + i]
-        error[j] = predicted - (increment / dt_s - state[last + 6 + j])
+        error[j] = predicted[j] - (increment / dt_s - state[last + 6 + j])
 
 
 @kernel
