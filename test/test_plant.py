@@ -305,14 +305,14 @@ def test_a_noise_stream_draws_the_same_series_whatever_its_chunk_size(chunk: int
         while take > 0:
             run = min(take, stream.available())
             k = stream.consume(run)
-            got.append(stream.buffer[k:k + run])
+            got.append(stream.buffer[:, k:k + run])
             take -= run
-    series = np.concatenate(got)
+    series = np.concatenate(got, axis=1)
     for flight, seed in enumerate((7, 8)):  # each stream its own generator, side by side
         for name, columns in (("gusts", slice(0, 3)), ("turbulence", slice(3, 5))):
-            whole = stream_rng(seed, name).standard_normal((series.shape[0], columns.stop
+            whole = stream_rng(seed, name).standard_normal((series.shape[1], columns.stop
                                                             - columns.start))
-            np.testing.assert_array_equal(series[:, flight, columns], whole)
+            np.testing.assert_array_equal(series[flight, :, columns], whole)
 
 
 def test_a_stream_switched_off_reads_zeros_and_leaves_the_others_unchanged() -> None:

@@ -43,8 +43,10 @@ class NormalStream:
             series do not change).
 
     Attributes:
-        buffer: ``(chunk, B, width)`` the current chunk; compiled kernels read their sample
-            ``buffer[k]`` at the index :meth:`next_index` returned.
+        buffer: ``(B, chunk, width)`` the current chunk (a new array at each refill; each
+            flight's samples contiguous in time); compiled kernels read sample ``k`` of flight
+            ``i`` as ``buffer[i, k]``, ``k`` the index :meth:`next_index` or :meth:`consume`
+            returned.
     """
 
     def __init__(self, seeds: list[int], streams: dict[str, int], chunk: int = CHUNK,
@@ -54,7 +56,8 @@ class NormalStream:
                        for k, (name, width) in enumerate(streams.items())]
                       for i, s in enumerate(seeds)]
         self._chunk = chunk
-        self.buffer = np.empty((0, len(seeds), sum(streams.values())))
+        self._width = sum(streams.values())
+        self.buffer = np.empty((len(seeds), 0, self._width))
         self._next = 0
 
     def next_index(self) -> int:
@@ -66,25 +69,36 @@ class NormalStream:
     def available(self) -> int:
         """Samples left in :attr:`buffer` (≥ 1: a used-up buffer is refilled first, so read
         the buffer after this call)."""
-        if self._next >= self.buffer.shape[0]:
-            self.buffer = np.stack(
-                [np.hstack([np.zeros((self._chunk, width)) if rng is None
-                            else rng.standard_normal((self._chunk, width))
-                            for rng, width in flight])
-                 for flight in self._rngs], axis=1)
-            self._next = 0
-        return self.buffer.shape[0] - self._next
+        if self._next >= self.buffer.shape[1]:
+            self._refill()
+        return self.buffer.shape[1] - self._next
+
+    def _refill(self) -> None:
+        """A new chunk, each generator drawing straight into its flight's rows when its stream
+        fills them (one copy otherwise)."""
+        self.buffer = np.empty((len(self._rngs), self._chunk, self._width))
+        for rows, flight in zip(self.buffer, self._rngs):
+            column = 0
+            for rng, width in flight:
+                if rng is None:
+                    rows[:, column:column + width] = 0.0
+                elif width == self._width:
+                    rng.standard_normal(out=rows)
+                else:
+                    rows[:, column:column + width] = rng.standard_normal((self._chunk, width))
+                column += width
+        self._next = 0
 
     def consume(self, count: int) -> int:
         """Index of the first of the next ``count`` samples, which this consumes; ``count``
         must not exceed :meth:`available`."""
-        if not 1 <= count <= self.buffer.shape[0] - self._next:
+        if not 1 <= count <= self.buffer.shape[1] - self._next:
             raise ValueError(f"NormalStream.consume: count {count} outside 1…"
-                             f"{self.buffer.shape[0] - self._next} (call available() first)")
+                             f"{self.buffer.shape[1] - self._next} (call available() first)")
         self._next += count
         return self._next - count
 
     def draw(self) -> np.ndarray:
         """Next ``(B, width)`` standard-normal sample."""
         k = self.next_index()
-        return self.buffer[k]
+        return self.buffer[:, k]

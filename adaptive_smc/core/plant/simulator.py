@@ -306,7 +306,7 @@ def step_flights(n_steps: int, dt_s: float, ground_model: int, state: np.ndarray
         vehicle, environment: (B, ·) per-flight constants (:func:`~.rigid_body.vehicle_table`,
             :func:`environment_table`).
         random: (B, 9) turbulence and gust values (columns ``OU_*``), advanced here.
-        noise: (chunk, B, 9) standard-normal chunk of both processes (columns ``OU_*``);
+        noise: (B, chunk, 9) standard-normal chunk of both processes (columns ``OU_*``);
             noise_k: the first step's sample.
         held: (B, 16) environment held over the step (``H_*``), re-evaluated at the new state.
         status: (B, 2) bool: crashed, standing; crash_code: (B,) index of
@@ -328,11 +328,11 @@ def step_flights(n_steps: int, dt_s: float, ground_model: int, state: np.ndarray
             for j in range(OU_GUSTS - OU_TURBULENCE):
                 random[i, OU_TURBULENCE + j] = ornstein_uhlenbeck_step(
                     random[i, OU_TURBULENCE + j], e[E_TURBULENCE_A], e[E_TURBULENCE_B],
-                    noise[noise_k + s, i, OU_TURBULENCE + j])
+                    noise[i, noise_k + s, OU_TURBULENCE + j])
             for j in range(OU_COLUMNS - OU_GUSTS):
                 random[i, OU_GUSTS + j] = ornstein_uhlenbeck_step(
                     random[i, OU_GUSTS + j], e[E_GUST_A], e[E_GUST_B],
-                    noise[noise_k + s, i, OU_GUSTS + j])
+                    noise[i, noise_k + s, OU_GUSTS + j])
             below_ground, at_wall = evaluate_environment(ground_model, y, vehicle[i], e,
                                                          random[i], h)
             if crashed:
@@ -410,7 +410,7 @@ class BatchPlant:
         b = self.size
         step_flights(1, self.dt_s, self._ground_model, self.state.copy(),
                      self.rotor_command_n.copy(), self.vehicle, self._environment,
-                     self._random.copy(), np.zeros((1, b, OU_COLUMNS)), 0, self._held.copy(),
+                     self._random.copy(), np.zeros((b, 1, OU_COLUMNS)), 0, self._held.copy(),
                      self._status.copy(), self._crash_code.copy())
         self._sensor.load_kernels(self.state)
 
