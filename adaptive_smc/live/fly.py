@@ -108,10 +108,19 @@ def init_rclpy_in(env: Mapping[str, str]) -> None:
                 os.environ[key] = value
 
 
+def start_logged(argv: list[str], env: dict[str, str], log: Path, cwd: Path | None = None,
+                 new_session: bool = False) -> subprocess.Popen:
+    """A process with its stdout and stderr in ``log``; ``new_session``: in its own session,
+    so that its whole process group can be signalled. The log file is closed here once the
+    child holds its own descriptor of it (this process never writes to it)."""
+    with log.open("w", encoding="utf-8") as handle:
+        return subprocess.Popen(argv, env=env, cwd=cwd, stdout=handle, stderr=subprocess.STDOUT,
+                                start_new_session=new_session)
+
+
 def _node(module: str, args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
-    handle = log.open("w", encoding="utf-8")
-    return subprocess.Popen([sys.executable, "-m", f"adaptive_smc.nodes.{module}", "--ros-args",
-                             *args], env=env, stdout=handle, stderr=subprocess.STDOUT)
+    return start_logged([sys.executable, "-m", f"adaptive_smc.nodes.{module}", "--ros-args",
+                         *args], env, log)
 
 
 def free_loopback_port(kind: int = socket.SOCK_DGRAM) -> int:

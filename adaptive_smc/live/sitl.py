@@ -45,7 +45,7 @@ from pathlib import Path
 from ..bag.topics import DIAGNOSTICS_TOPIC, INFO_TOPIC, MATCHED_TOPIC
 from ..resources import config_dir
 from .autopilot_params import ParameterCheck, expanded, merge_parameter_files, parameter_file
-from .fly import init_rclpy_in, ros_environment
+from .fly import init_rclpy_in, ros_environment, start_logged
 
 CONTROLLERS = ("asmc", "autopilot")
 MOCAP = ("off", "truth")
@@ -225,9 +225,7 @@ class RunOutcome:
 
 def _start(argv: list[str], env: dict[str, str], cwd: Path, log: Path) -> subprocess.Popen:
     """A process in its own session (its whole group can be signalled), output to ``log``."""
-    handle = log.open("w", encoding="utf-8")
-    return subprocess.Popen(argv, env=env, cwd=cwd, stdout=handle, stderr=subprocess.STDOUT,
-                            start_new_session=True)
+    return start_logged(argv, env, log, cwd, new_session=True)
 
 
 def _node(module: str, args: list[str], env: dict[str, str], cwd: Path, log: Path):
