@@ -38,8 +38,10 @@ class ReferenceTrack:
 
 def _constant(t: np.ndarray, position: tuple[float, float, float], yaw: float) -> ReferenceTrack:
     n = t.shape[0]
-    return ReferenceTrack(np.tile(np.asarray(position, dtype=float), (n, 1)), np.zeros((n, 3)),
-                          np.zeros((n, 3)), np.full(n, float(yaw)), np.zeros(n))
+    positions = np.empty((n, 3))
+    positions[:] = position  # (np.tile: 4× the time for the one sample a node asks for)
+    return ReferenceTrack(positions, np.zeros((n, 3)), np.zeros((n, 3)), np.full(n, float(yaw)),
+                          np.zeros(n))
 
 
 def quintic(t: np.ndarray, start_s: float, duration_s: float,
@@ -87,9 +89,10 @@ class PeriodicDip:
         track = _constant(t, (self.x_m, self.y_m, 0.0), self.yaw_rad)
         amp = 0.5 * (self.z_high_m - self.z_low_m)
         omega = 2.0 * np.pi / self.period_s
-        track.position_m[:, 2] = self.z_low_m + amp - amp * np.cos(omega * t)
-        track.velocity_mps[:, 2] = amp * omega * np.sin(omega * t)
-        track.acceleration_mps2[:, 2] = amp * omega * omega * np.cos(omega * t)
+        cos, sin = np.cos(omega * t), np.sin(omega * t)
+        track.position_m[:, 2] = self.z_low_m + amp - amp * cos
+        track.velocity_mps[:, 2] = amp * omega * sin
+        track.acceleration_mps2[:, 2] = amp * omega * omega * cos
         return track
 
 
