@@ -144,6 +144,30 @@ def experiment_simulation_s(flights: int = 12) -> float:
     return time.perf_counter() - t0
 
 
+POOL_SIMULATION = """
+import tempfile, time
+from pathlib import Path
+from adaptive_smc.params.case_file import load_case
+from adaptive_smc.resources import paper_case_files
+from adaptive_smc.sim.experiment import run_experiment
+stages = {}
+with tempfile.TemporaryDirectory() as tmp:
+    run_experiment([load_case(p) for p in paper_case_files()], 12, Path(tmp),
+                   progress=lambda stage, f: stages.setdefault((stage, f), time.perf_counter()))
+print(stages[("simulate", 1.0)] - stages[("simulate", 0.0)])
+"""
+
+
+def experiment_pool_simulation_s() -> float:
+    """The simulation stage of the experiment as ``adaptive-smc experiment`` flies it, in a new
+    process (kernel cache filled): its batches on the local pool of two workers, which load
+    the kernels themselves, from the first submission to the last result, as
+    ``run_experiment`` reports its stages."""
+    out = subprocess.run([sys.executable, "-c", POOL_SIMULATION], env=_env(None), check=True,
+                         capture_output=True, text=True).stdout.split()
+    return float(out[-1])
+
+
 def controller_step_us() -> dict[str, float]:
     """Median and p99 [µs] of one ASMC step, one vehicle, both formulations, and the PD
     baseline of :mod:`bench_experiment`."""
@@ -165,6 +189,7 @@ def measure(skip_compare: bool) -> dict[str, float]:
             cache)
         figures["one_flight_cached_s"], _ = one_flight_s(cache)
     figures["experiment_simulation_s"] = experiment_simulation_s()
+    figures["experiment_pool_simulation_s"] = experiment_pool_simulation_s()
     figures["experiment_cli_s"] = command_s(["experiment", "--flights", "12"])
     figures.update(controller_step_us())
     if not skip_compare:
@@ -176,7 +201,9 @@ ROWS = (
     ("one_flight_cold_s", "one case-3 flight (80 s), empty cache, first call", "s", None),
     ("one_flight_cached_s", "one case-3 flight, new process, cache filled", "s", None),
     ("one_flight_in_process_warm_s", "one case-3 flight, second call in a process", "s", 0.4),
-    ("experiment_simulation_s", "experiment simulation (36 flights × 80 s)", "s", 2.0),
+    ("experiment_simulation_s", "experiment simulation, one batch in one process", "s", 2.0),
+    ("experiment_pool_simulation_s", "experiment simulation as `experiment` flies it", "s",
+     2.0),
     ("experiment_cli_s", "adaptive-smc experiment --flights 12, end to end", "s", 10.0),
     ("paper_median_us", "controller step, paper, median", "µs", 10.0),
     ("paper_p99_us", "controller step, paper, p99", "µs", 25.0),
