@@ -39,7 +39,10 @@ def pytest_collection_modifyitems(config, items) -> None:
     (longest-processing-time scheduling). Files with ``realtime`` tests come last of all: they
     judge flights on the wall clock, and at the end the other workers run out of work, so the
     machine is quiet for them (first in the order, the MAVLink closed-loop flight could not hold
-    real time in three of four clean-clone CI runs with three workers and skipped).
+    real time in three of four clean-clone CI runs with three workers and skipped; started
+    earlier, beside the shortest single-process files, a PX4 flight valid by its real-time check
+    failed its z margin). The two MAVLink flights are one file each, so that two workers fly
+    them side by side at the end (3 of 3 passed so, 32 s instead of 53 s one after the other).
 
     The ``sitl`` tier (real autopilot binaries, minutes per flight) is opt-in: it runs only
     when asked for with ``-m sitl`` (``make sitl-test``); otherwise its tests are skipped with

@@ -59,11 +59,36 @@ def test_caches_of_other_versions_unused_for_two_weeks_are_removed(tmp_path):
     os.utime(stale, (old, old))
     jit._prune_siblings(current)
     assert current.exists() and recent.exists() and not stale.exists()
+
+
+MISSES = """
+import importlib, pkgutil
+import numba
+import adaptive_smc.core
+from adaptive_smc.sim.warm_up import compile_kernels
+compile_kernels(workers=1)
+misses = []
+for info in pkgutil.walk_packages(adaptive_smc.core.__path__, "adaptive_smc.core."):
+    module = importlib.import_module(info.name)
+    for name, value in vars(module).items():
+        if isinstance(value, numba.core.registry.CPUDispatcher) and value.__module__ == info.name:
+            misses += [f"{info.name}.{name}{sig}" for sig in value.stats.cache_misses]
+print(len(misses), *misses, sep="\\n")
+"""
+
+
 @pytest.mark.slow
 def test_adaptive_smc_compile_fills_the_cache(tmp_path):
+    """After ``adaptive-smc compile`` (its first flights in two processes writing one cache),
+    a new process flying every scenario with every controller compiles no kernel at all: each
+    one it calls is a cache hit (numba's own per-dispatcher statistics)."""
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["ADAPTIVE_SMC_CACHE_DIR"] = str(tmp_path)
     done = subprocess.run([sys.executable, "-m", "adaptive_smc.cli", "compile"], env=env,
                           capture_output=True, text=True, timeout=600, check=True)
     assert "done in" in done.stdout
-    assert len(list(tmp_path.rglob("*.nbi"))) >= 3
+    again = subprocess.run([sys.executable, "-c", MISSES], env=env, capture_output=True,
+                           text=True, timeout=600)
+    assert again.returncode == 0, again.stderr[-2000:]
+    count, *missed = again.stdout.split("\n")
+    assert count == "0", f"compiled again after adaptive-smc compile: {missed}"

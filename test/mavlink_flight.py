@@ -1,4 +1,8 @@
-"""Case 3 flown in closed loop over real MAVLink: plant (as a simulated PX4 / ArduCopter) → odom
+"""The judge of ``test_fly_mavlink_px4.py`` and ``test_fly_mavlink_ardupilot.py`` (one file each,
+so that pytest-xdist hands the two wall-clock flights to two workers at the end of the run:
+side by side they passed 3 of 3 times, 32 s instead of 53 s one after the other).
+
+Case 3 flown in closed loop over real MAVLink: plant (as a simulated PX4 / ArduCopter) → odom
 → controller → mavlink_bridge → UDP on 127.0.0.1 → plant, by ``adaptive-smc fly --via-mavlink``.
 
 Judged like a researcher would: the recorded bag's tracking error against the direct
@@ -48,7 +52,8 @@ from adaptive_smc.params.case_file import load_case
 from adaptive_smc.sim.batch import simulate_batch
 from adaptive_smc.sim.experiment import flight_specs
 
-pytestmark = [pytest.mark.ros, pytest.mark.mavlink, pytest.mark.slow, pytest.mark.realtime]
+MARKS = [pytest.mark.ros, pytest.mark.mavlink, pytest.mark.slow, pytest.mark.realtime]
+"""The marks of each autopilot's test file."""
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "config" / "case3_wall_adaptive.yaml"
 DURATION_S = 12.0
@@ -59,8 +64,8 @@ LATE_TICKS_MAX = 0.15
 """Largest fraction of late physics ticks of a real-time flight (module docstring)."""
 
 
-@pytest.fixture(scope="module")
 def direct_run():
+    """The same case and seed flown headless, without MAVLink (the reference run)."""
     return simulate_batch(flight_specs([load_case(CASE)], 1, 0), DURATION_S).records[0]
 
 
@@ -86,9 +91,10 @@ def _not_real_time(out: Path) -> str | None:
     return None
 
 
-@pytest.mark.parametrize("autopilot,domain_slot", [("px4", 1), ("ardupilot", 2)])
-def test_case3_over_mavlink_tracks_within_the_margin_of_the_direct_run(
-        tmp_path: Path, direct_run, autopilot: str, domain_slot: int):
+def fly_and_judge(tmp_path: Path, autopilot: str, domain_slot: int) -> None:
+    """Fly case 3 via MAVLink as ``autopilot`` (a second time when the first flight was not
+    real time; skip when neither was) and judge it against :func:`direct_run` (module
+    docstring)."""
     for attempt in (1, 2):
         out = tmp_path / f"{autopilot}-{attempt}"
         result = _fly(out, autopilot, private_domain_id(domain_slot))
@@ -108,6 +114,6 @@ def test_case3_over_mavlink_tracks_within_the_margin_of_the_direct_run(
     assert summary["cases"]["case3_wall_adaptive"]["failures"] == 0
     live = read_flight_bag(out / "bag")
     assert len(live.stamp_ns) >= 0.95 * DURATION_S * 100  # 100 Hz odometry, commands answered
-    ours, direct = tracking_error_1norm(live), tracking_error_1norm(direct_run)
+    ours, direct = tracking_error_1norm(live), tracking_error_1norm(direct_run())
     for axis in "xyz":
         assert ours[axis] <= (1 + MARGIN[axis]) * direct[axis], (axis, ours, direct)
