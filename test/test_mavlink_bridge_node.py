@@ -236,10 +236,17 @@ def test_timesync_in_diagnostics_and_vehicle_odom_stamped_from_the_autopilots_ti
     """The node answers in its ROS clock and, once converged, stamps ``vehicle/odom`` with the
     vehicle's sample time mapped into ROS time (docs/timesync.md)."""
     port = free_loopback_port()
+    max_rtt_s = 0.02
+    # An exchange cannot tell its two legs apart, so each accepted offset sample is right to
+    # within half its round trip, at most max_rtt_s / 2; so is the filtered offset. Our fake
+    # vehicle answers from a thread of this (busy) process, so its forward leg can be
+    # milliseconds longer than the return: 3.16 and 3.47 ms off in two loaded runs, with mean
+    # round trips of 0.45 ms (the filter remembers older, slower exchanges).
+    offset_bound_s = max_rtt_s / 2
     node = node_launcher.start("mavlink_bridge", "-p", f"connection.url:=udpin:127.0.0.1:{port}",
                                "-p", "timesync.rate_hz:=50.0",
                                "-p", "timesync.convergence_samples:=30",
-                               "-p", "timesync.max_rtt_s:=0.02", params_file=None)
+                               "-p", f"timesync.max_rtt_s:={max_rtt_s}", params_file=None)
     node.wait_for_output("mavlink_bridge: udpin")
     boot_offset_ns = 1000 * 10**9 - time.time_ns()  # the vehicle's boot clock reads 1000 s
     vehicle = ScriptedAutopilot(f"udpout:127.0.0.1:{port}", system=3, component=1)
@@ -258,11 +265,9 @@ def test_timesync_in_diagnostics_and_vehicle_odom_stamped_from_the_autopilots_ti
                    "TIMESYNC converged in /diagnostics")
         v = values()
         rtt_s = float(v["timesync.rtt_mean_ms"]) / 1e3
-        # an exchange cannot tell its two legs apart: an offset is right to within half its
-        # round trip (a loaded machine: 3.16 ms off with a 3 ms bound and no room for the RTT)
-        assert abs(float(v["timesync.offset_s"]) + boot_offset_ns / 1e9) < 0.003 + rtt_s / 2, v
+        assert abs(float(v["timesync.offset_s"]) + boot_offset_ns / 1e9) < offset_bound_s, v
         assert v["vehicle_odom.stamp"] == "autopilot time"
-        assert rtt_s < 0.020 and int(v["timesync.accepted"]) >= 30
+        assert rtt_s < max_rtt_s and int(v["timesync.accepted"]) >= 30
         vehicle.send("attitude", 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         time.sleep(0.05)
         sample_ns = time.time_ns() - 40_000_000  # 40 ms before it is sent
@@ -270,6 +275,8 @@ def test_timesync_in_diagnostics_and_vehicle_odom_stamped_from_the_autopilots_ti
                      0.0, 0.0, -1.0, 0.0, 0.0, 0.0)
         odom = odom_log.wait_for(1, timeout_s=5.0)[-1]
         stamp_ns = odom.header.stamp.sec * 10**9 + odom.header.stamp.nanosec
-        assert abs(stamp_ns - sample_ns) < 4_000_000  # not the receipt time, 40 ms later
+        # mapped by the offset (to within its bound, plus time_boot_ms's 1 ms): not the receipt
+        # time, 40 ms later
+        assert abs(stamp_ns - sample_ns) < (offset_bound_s + 0.001) * 1e9
     finally:
         vehicle.close()
