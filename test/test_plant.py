@@ -330,6 +330,30 @@ def test_a_stream_switched_off_reads_zeros_and_leaves_the_others_unchanged() -> 
         np.testing.assert_array_equal(b[1], a[1])
 
 
+def test_a_new_plant_has_every_kernel_its_steps_and_samples_call() -> None:
+    """``BatchPlant`` loads its kernels when built, with the argument layouts the physics steps
+    and odometry samples then pass (a sample of the noise buffer is a strided view for more
+    than one flight): the first samples and steps add no compiled signature (in a new process,
+    so that no earlier test has loaded one)."""
+    import subprocess
+    import sys
+
+    probe = ("from adaptive_smc.core.plant import sensors, simulator\n"
+             "from adaptive_smc.core.plant.simulator import BatchPlant, PlantParams\n"
+             "kernels = [sensors.measure_odometry, sensors.report_velocity, "
+             "sensors.rotate_vectors, simulator.step_flights, simulator.hold_command]\n"
+             "plant = BatchPlant([PlantParams()] * 3, [0, 1, 2])\n"
+             "before = [len(k.signatures) for k in kernels]\n"
+             "for _ in range(3):\n"
+             "    plant.measure()\n"
+             "    plant.set_rotor_command(plant.rotor_command_n)\n"
+             "    plant.step(5)\n"
+             "print([k.__name__ for k, n in zip(kernels, before) if len(k.signatures) != n])\n")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         timeout=300, check=True).stdout.strip()
+    assert out == "[]", f"compiled at first use: {out}"
+
+
 def test_a_noise_stream_refuses_to_hand_out_more_than_its_chunk_holds() -> None:
     from adaptive_smc.core.noise import NormalStream
 

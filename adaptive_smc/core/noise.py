@@ -24,7 +24,7 @@ def stream_rng(seed: int, stream: str) -> np.random.Generator:
 CHUNK = 4096
 """Default draws per refill and flight: eight simulated seconds of the 500-Hz physics, 295 kB
 per flight of the widest stream (nine numbers a draw); a refill costs a generator call per
-flight and a stack, so fewer refills are faster."""
+flight and stream, so fewer refills are faster."""
 
 
 class NormalStream:

@@ -182,7 +182,8 @@ class ViconOdometry:
         scratch = Odometry(np.empty((b, 3)), np.empty((b, 4)), np.empty((b, 3)),
                            np.empty((b, 3)))
         velocity = np.empty((b, 3))
-        measure_odometry(state, np.zeros((b, 9)), self._sigma, self._rate_hz,
+        noise = np.zeros((b, 2, 9))[:, 0]  # laid out as a sample of the stream's buffer
+        measure_odometry(state, noise, self._sigma, self._rate_hz,
                          self._last_position.copy(), True, scratch.position_m,
                          scratch.orientation_wxyz, velocity, scratch.angular_velocity_body_radps)
         report_velocity(velocity, state, scratch.orientation_wxyz, np.zeros(b),

@@ -412,6 +412,7 @@ class BatchPlant:
                      self.rotor_command_n.copy(), self.vehicle, self._environment,
                      self._random.copy(), np.zeros((b, 1, OU_COLUMNS)), 0, self._held.copy(),
                      self._status.copy(), self._crash_code.copy())
+        hold_command(self.rotor_command_n, self.rotor_command_n.copy())
         self._sensor.load_kernels(self.state)
 
     @property
