@@ -32,8 +32,8 @@ def compile_kernels(progress: Callable[[str], None] | None = None, workers: int 
     """Fly every (scenario, controller) pair for :data:`WARM_UP_S`; return the wall time [s].
 
     The first flight of each controller kind flies first, one per worker process, so that the
-    plant and each kind's controller compile side by side (≈ 18 → 13 s on two cores); the
-    rest then fly here and find almost everything in the cache. Without a writable cache
+    plant and each kind's controller compile side by side (≈ 18 → 12 s on two cores); the
+    others then fly here and find almost everything in the cache. Without a writable cache
     (:data:`~adaptive_smc.core.jit.CACHE_DIR` empty) or with ``workers`` 1 everything flies
     here.
 
@@ -50,6 +50,7 @@ def compile_kernels(progress: Callable[[str], None] | None = None, workers: int 
     first: dict[type, FlightSpec] = {}
     for spec in flights:
         first.setdefault(type(spec.controller), spec)
+    flown: set[str] = set()
     if CACHE_DIR and workers > 1 and len(first) > 1:
         with ProcessPoolExecutor(max_workers=min(workers, len(first)),
                                  mp_context=pool_context()) as pool:
@@ -57,7 +58,10 @@ def compile_kernels(progress: Callable[[str], None] | None = None, workers: int 
                 if progress is not None:
                     progress(spec.name)
             list(pool.map(_flight, first.values()))
+        flown = {spec.name for spec in first.values()}
     for spec in flights:
+        if spec.name in flown:
+            continue
         if progress is not None:
             progress(spec.name)
         _flight(spec)
