@@ -33,6 +33,8 @@ from typing import Any, TypeVar
 
 import pytest
 
+from adaptive_smc.live.process_environment import overridden_environment
+
 REPO = Path(__file__).resolve().parents[1]
 CONFIG_DIR = REPO / "config"
 CASE3 = CONFIG_DIR / "case3_wall_adaptive.yaml"
@@ -113,23 +115,11 @@ def ros_environment(domain_id: int, log_dir: Path,
 ISOLATION_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR")
 
 
-def isolate_this_process(env: Mapping[str, str]) -> dict[str, str | None]:
-    """Apply the isolation of ``env`` (see :func:`ros_environment`) to ``os.environ`` — do it
-    before the process' first ``rclpy.init``. Returns the previous values for
-    :func:`restore_environment`."""
-    saved = {k: os.environ.get(k) for k in (*ISOLATION_KEYS, "ROS_STATIC_PEERS")}
-    os.environ.pop("ROS_STATIC_PEERS", None)
-    os.environ.update({k: env[k] for k in ISOLATION_KEYS})
-    return saved
-
-
-def restore_environment(saved: Mapping[str, str | None]) -> None:
-    """Undo :func:`isolate_this_process`."""
-    for key, value in saved.items():
-        if value is None:
-            os.environ.pop(key, None)
-        else:
-            os.environ[key] = value
+def isolation(env: Mapping[str, str]) -> dict[str, str | None]:
+    """What this process's ``os.environ`` needs for the isolation of ``env`` (see
+    :func:`ros_environment`) — before the process' first ``rclpy.init``; ``ROS_STATIC_PEERS``
+    unset."""
+    return {**{k: env[k] for k in ISOLATION_KEYS}, "ROS_STATIC_PEERS": None}
 
 
 SERVICE_RESEND_S = 10.0
@@ -583,11 +573,8 @@ def ros_session(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RosSession
     pytest.importorskip("rclpy")
     log_dir = tmp_path_factory.mktemp("ros_logs")
     env = ros_environment(session_domain_id(), log_dir)
-    saved = isolate_this_process(env)
-    try:
+    with overridden_environment(isolation(env)):
         yield RosSession(int(env["ROS_DOMAIN_ID"]), env, log_dir)
-    finally:
-        restore_environment(saved)
 
 
 @pytest.fixture

@@ -42,6 +42,7 @@ from ..flight_record import wall_meta
 from ..mavlink.double.params import AUTOPILOTS
 from ..params.case_file import FlightCase
 from ..resources import config_dir
+from .process_environment import overridden_environment
 
 MODES = ("lockstep", "fast", "realtime")
 FLIGHT_TOPICS = (*RECORDED_TOPICS, INFO_TOPIC)
@@ -96,16 +97,8 @@ def init_rclpy_in(env: Mapping[str, str]) -> None:
     """
     import rclpy
 
-    saved = {key: os.environ.get(key) for key in DISCOVERY_KEYS}
-    os.environ.update({key: env[key] for key in DISCOVERY_KEYS})
-    try:
+    with overridden_environment({key: env[key] for key in DISCOVERY_KEYS}):
         rclpy.init(args=[])
-    finally:
-        for key, value in saved.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
 
 
 def start_logged(argv: list[str], env: dict[str, str], log: Path, cwd: Path | None = None,
