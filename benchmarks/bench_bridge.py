@@ -23,6 +23,7 @@ Usage: ``PYTHONPATH=. python benchmarks/bench_bridge.py [--seconds S] [--rounds 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import sys
@@ -42,13 +43,14 @@ from ros_harness import (  # noqa: E402
     NodeLauncher,
     NodeProcess,
     RosClient,
-    isolate_this_process,
+    isolation,
     ros_environment,
     session_domain_id,
     wait_until,
 )
 
 from adaptive_smc.live.fly import free_loopback_port  # noqa: E402
+from adaptive_smc.live.process_environment import overridden_environment  # noqa: E402
 
 MAX_THRUST_N = 18.0
 BASE_THRUST_N = 5.0
@@ -163,9 +165,10 @@ def main() -> int:
     results: dict[str, dict] = {name: {"lat": [], "missing": 0, "cpu": []}
                                 for name in ("mavlink_echo", "mavlink_bridge")}
     idle: list[float] = []
-    with tempfile.TemporaryDirectory(prefix="bench_bridge_") as tmp:
+    with tempfile.TemporaryDirectory(prefix="bench_bridge_") as tmp, \
+            contextlib.ExitStack() as scope:
         env = ros_environment(session_domain_id(), Path(tmp) / "ros_logs")
-        isolate_this_process(env)
+        scope.enter_context(overridden_environment(isolation(env)))
         launcher = NodeLauncher(env, Path(tmp) / "nodes")
         client = RosClient("bench_bridge_driver")
         pubs = (client.publisher(QuaternionStamped, "cmd/attitude"),

@@ -22,6 +22,7 @@ discovery. Usage: ``PYTHONPATH=. python benchmarks/bench_nodes.py [--latency-s S
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import sys
 import tempfile
@@ -42,13 +43,15 @@ from ros_harness import (  # noqa: E402
     TopicLog,
     diagnostic_status,
     diagnostic_values,
-    isolate_this_process,
+    isolation,
     ros_environment,
     sensor_qos,
     session_domain_id,
     stamp_ns,
     wait_until,
 )
+
+from adaptive_smc.live.process_environment import overridden_environment  # noqa: E402
 
 P50_TARGET = 1.3
 P99_TARGET = 2.0
@@ -269,9 +272,10 @@ def main() -> int:
                         help="alternating echo/controller rounds (the burst is split)")
     parser.add_argument("--plant-s", type=float, default=20.0, help="plant run [s]")
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory(prefix="bench_nodes_") as tmp:
+    with tempfile.TemporaryDirectory(prefix="bench_nodes_") as tmp, \
+            contextlib.ExitStack() as scope:
         env = ros_environment(session_domain_id(), Path(tmp) / "ros_logs")
-        isolate_this_process(env)
+        scope.enter_context(overridden_environment(isolation(env)))
         print(f"bench_nodes: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, controller case "
               f"{CASE3.stem}")
         launcher = NodeLauncher(env, Path(tmp) / "nodes")
