@@ -3,8 +3,9 @@
 Subscribes ``odom`` (nav_msgs/Odometry, sensor-data QoS, as the controller) and publishes, for
 each sample, a ``cmd/wrench`` (geometry_msgs/WrenchStamped, depth 10, as the controller) with
 the sample's stamp and a constant hover thrust — no control law. It is spun by the package's
-own runner (same executor and spin loop as the controller), so the latency difference between
-the two is the controller's work.
+own runner (same executor and spin loop as the controller) and publishes the way the
+controller does (serialised, :mod:`adaptive_smc.nodes.serialized`), so the latency difference
+between the two is the controller's work.
 
 Usage (started by ``bench_nodes.py``): ``python benchmarks/echo_node.py --ros-args [...]``.
 Without ``--ros-args`` it only prints this note and exits 0 (``make bench`` runs every
@@ -25,6 +26,9 @@ def make_echo_node():
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data
 
+    from adaptive_smc.nodes.conversions import stamp_ns
+    from adaptive_smc.nodes.serialized import wrench_bytes
+
     class EchoNode(Node):
         """odom → cmd/wrench with the same stamp."""
 
@@ -35,11 +39,8 @@ def make_echo_node():
             self.get_logger().info("echo: odom -> cmd/wrench")
 
         def _on_odom(self, msg: Odometry) -> None:
-            out = WrenchStamped()
-            out.header.stamp = msg.header.stamp
-            out.header.frame_id = "base_link"
-            out.wrench.force.z = HOVER_THRUST_N
-            self._pub.publish(out)
+            self._pub.publish(wrench_bytes(stamp_ns(msg.header.stamp), HOVER_THRUST_N,
+                                           (0.0, 0.0, 0.0)))
 
     return EchoNode()
 

@@ -152,6 +152,41 @@ def test_vectorised_encoding_equals_rosbags_serializer(msgtype: str, data: st.Da
                                           values[leaf.path][i])
 
 
+@pytest.mark.parametrize("msgtype", CDR_TYPES)
+@settings(max_examples=30, deadline=None)
+@given(data=st.data())
+def test_one_message_packer_equals_rosbags_serializer(msgtype: str, data: st.DataObject):
+    layout, _, values = data.draw(layout_and_values(msgtype, string_fields(msgtype)))
+    # Any subset of the leaves, in serialisation order; the others stay zero.
+    chosen = [leaf for leaf in layout.leaves if data.draw(st.booleans())]
+    packer = layout.packer([leaf.path for leaf in chosen])
+    numbers = [x.item() for leaf in chosen for x in np.atleast_1d(values[leaf.path][0])]
+    assert packer.count == len(numbers)
+    obj = layout.message({leaf.path: values[leaf.path][0] for leaf in chosen})
+    assert packer.pack(*numbers) == bytes(TYPESTORE.serialize_cdr(obj, msgtype))
+
+
+def test_packer_takes_sub_messages_and_refuses_misuse():
+    wrench = SPEC["/cmd/wrench"].layout
+    packer = wrench.packer(["header.stamp", "wrench"])  # sec, nanosec, force xyz, torque xyz
+    data = packer.pack(7, 8, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    back = TYPESTORE.deserialize_cdr(data, wrench.msgtype)
+    assert (back.header.stamp.sec, back.header.stamp.nanosec) == (7, 8)
+    assert back.header.frame_id == "base_link"  # the fixed string, between the two runs
+    assert (back.wrench.force.z, back.wrench.torque.x) == (3.0, 4.0)
+    with pytest.raises(ValueError, match="serialisation order"):
+        wrench.packer(["wrench", "header.stamp"])
+    with pytest.raises(ValueError, match="serialisation order"):
+        wrench.packer(["wrench.force", "wrench.force.x"])
+    with pytest.raises(KeyError, match="no numeric field"):
+        wrench.packer(["header.frame_id"])
+    import struct
+    with pytest.raises(struct.error, match="8 values expected, got 7"):
+        packer.pack(7, 8, 1.0, 2.0, 3.0, 4.0, 5.0)
+    with pytest.raises(struct.error):
+        packer.pack(2**31, 8, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)  # sec is an int32
+
+
 @pytest.mark.parametrize("topic", list(SPEC))
 @FAST
 @given(record=records(max_rows=5))

@@ -13,13 +13,19 @@ message of that type has the same size and the same field offsets. A
 typestore and then encodes ``n`` messages at once into one ``(n, size)`` byte array through a
 NumPy structured dtype, instead of serialising message objects one by one.
 
+The same layout serialises one message at a time for a node's latency path
+(:meth:`FixedLayout.packer`): the layout's bytes with the numbers packed in by :mod:`struct`,
+published as serialised data (rclpy's ``Publisher.publish(bytes)``), ≈ 1 µs where rclpy's
+conversion of a message object costs ≈ 10 µs (docs/design.md, "Serialised publishing").
+
 This module is the *encoder* only; bags are decoded with ``rosbags``' own deserialiser, and the
 tests check byte equality against ``rosbags``' ``serialize_cdr``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+import struct
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +44,12 @@ PRIMITIVE_DTYPES: dict[str, np.dtype] = {
         "int16": "<i2", "uint16": "<u2", "int32": "<i4", "uint32": "<u4",
         "int64": "<i8", "uint64": "<u8", "float32": "<f4", "float64": "<f8",
     }.items()
+}
+
+#: (NumPy kind, size) of a primitive -> its :mod:`struct` code (standard sizes, with ``<``).
+STRUCT_CODES: dict[tuple[str, int], str] = {
+    ("b", 1): "?", ("i", 1): "b", ("u", 1): "B", ("i", 2): "h", ("u", 2): "H", ("i", 4): "i",
+    ("u", 4): "I", ("i", 8): "q", ("u", 8): "Q", ("f", 4): "f", ("f", 8): "d",
 }
 
 
@@ -186,6 +198,13 @@ class FixedLayout:
             raise KeyError(f"{self.msgtype} has no numeric field {prefix!r}")
         return found
 
+    def packer(self, paths: Sequence[str]) -> MessagePacker:
+        """A serialiser of one message at a time whose numbers are the leaves at ``paths`` (leaf
+        or sub-message paths, see :meth:`leaves_under`), in that order; the other fields keep
+        their fixed values (strings, sequence counts) or zero."""
+        return MessagePacker(self._template.tobytes(),
+                             [leaf for path in paths for leaf in self.leaves_under(path)])
+
     def _leaf_values(self, values: Mapping[str, ArrayLike]) -> Iterator[tuple[Leaf, ArrayLike]]:
         """Split ``values`` (see :meth:`encode`) into (leaf, values of that leaf)."""
         for path, value in values.items():
@@ -260,3 +279,50 @@ class FixedLayout:
             return self._typestore.types[typename](**kwargs)
 
         return build(self.msgtype, "")
+
+
+class MessagePacker:
+    """One serialised message of a :class:`FixedLayout` per call: the layout's bytes with the
+    chosen leaves packed in place (:meth:`FixedLayout.packer` makes one).
+
+    Leaves are packed in runs, one ``struct.Struct`` each: a run continues across a gap only
+    when the template holds zeros there (alignment padding, which a ``struct`` pad byte writes
+    as zero), so the fixed strings and counts between runs are never overwritten.
+    """
+
+    def __init__(self, template: bytes, leaves: Sequence[Leaf]) -> None:
+        offsets = [leaf.offset for leaf in leaves]
+        if offsets != sorted(set(offsets)):
+            raise ValueError("packer: the paths must be distinct and in serialisation order")
+        self._template = template
+        runs: list[tuple[int, str, int]] = []  # (offset, format, number of values)
+        end = 0
+        for leaf in leaves:
+            code = STRUCT_CODES[leaf.dtype.kind, leaf.dtype.itemsize] * leaf.count
+            if runs and not template[end:leaf.offset].strip(b"\x00"):
+                offset, fmt, n = runs[-1]
+                runs[-1] = (offset, fmt + "x" * (leaf.offset - end) + code, n + leaf.count)
+            else:
+                runs.append((leaf.offset, code, leaf.count))
+            end = leaf.offset + leaf.dtype.itemsize * leaf.count
+        self._runs: list[tuple[struct.Struct, int, slice]] = []
+        start = 0
+        for offset, fmt, n in runs:
+            self._runs.append((struct.Struct("<" + fmt), offset, slice(start, start + n)))
+            start += n
+        #: Numbers :meth:`pack` takes.
+        self.count = start
+
+    def pack(self, *values: float) -> bytes:
+        """The serialised message (encapsulation header included) with ``values`` (
+        :attr:`count` numbers, in the order of the paths and their leaves).
+
+        Raises:
+            struct.error: the wrong number of values, or one the field's type cannot hold.
+        """
+        if len(values) != self.count:
+            raise struct.error(f"packer: {self.count} values expected, got {len(values)}")
+        buffer = bytearray(self._template)
+        for run, offset, numbers in self._runs:
+            run.pack_into(buffer, offset, *values[numbers])
+        return bytes(buffer)

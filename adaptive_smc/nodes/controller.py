@@ -74,20 +74,16 @@ from ..core.vehicle import GRAVITY_MPS2
 from ..params.nodes import CONTROLLER_SCHEMA, ControllerNodeParams
 from ..params.schema import ParameterError, ParamSpec
 from .conversions import (
-    accel_msg,
     numbers_are_finite,
     odometry_numbers,
-    pose_msg,
-    quaternion_msg,
     stamp_ns,
     state_from_odometry,
     time_msg,
-    twist_msg,
-    wrench_msg,
 )
 from .ros_params import SchemaParameters, declare
 from .runner import run
 from .sample_gate import SampleGate
+from .serialized import accel_bytes, attitude_bytes, pose_bytes, twist_bytes, wrench_bytes
 
 OUTPUTS = ("attitude_thrust", "position_setpoint")
 STATE_PERIOD_S = 0.1
@@ -219,10 +215,6 @@ class ControllerNode(Node):
         self._pub_state = self.create_publisher(DiagnosticStatus, "controller/state", 10)
         self._pub_position = (self.create_publisher(PoseStamped, "cmd/position", 10)
                               if self._output == "position_setpoint" else None)
-        # One message per topic, refilled under the lock each step (conversions' docstring).
-        self._msg_wrench, self._msg_attitude = WrenchStamped(), QuaternionStamped()
-        self._msg_reference, self._msg_position = PoseStamped(), PoseStamped()
-        self._msg_estimate, self._msg_surface = AccelStamped(), TwistStamped()
         # Sensor-data QoS (best effort), but a deeper queue than its 5: a stall of the
         # executor must not drop samples at 500 Hz.
         odom_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
@@ -364,26 +356,25 @@ class ControllerNode(Node):
             self._publish(stamp, out, reference)
 
     def _publish(self, stamp: int, out: ControlOutput, reference: ReferenceSample) -> None:
-        numbers = np.concatenate([out.thrust_n, out.torque_nm[0], out.attitude_reference_wxyz[0],
-                                  out.disturbance_estimate[0], out.sliding_surface[0]])
-        if not np.all(np.isfinite(numbers)):  # the core guarantees this; never trust blindly
+        """The five per-sample topics, serialised (:mod:`.serialized`), the command first."""
+        thrust, torque = out.thrust_n[0].item(), out.torque_nm[0].tolist()
+        attitude = out.attitude_reference_wxyz[0].tolist()
+        estimate, surface = out.disturbance_estimate[0].tolist(), out.sliding_surface[0].tolist()
+        # The core guarantees finite outputs; never trust that blindly.
+        if not numbers_are_finite((thrust, *torque, *attitude, *estimate, *surface)):
             self._publish_failsafe(stamp)
             return
-        self._pub_wrench.publish(wrench_msg(stamp, out.thrust_n[0], out.torque_nm[0],
-                                            self._msg_wrench))
-        self._pub_attitude.publish(quaternion_msg(stamp, out.attitude_reference_wxyz[0],
-                                                  self._msg_attitude))
-        self._pub_reference.publish(pose_msg(stamp, reference.position_m[0],
-                                             out.attitude_reference_wxyz[0],
-                                             self._msg_reference))
-        self._pub_estimate.publish(accel_msg(stamp, out.disturbance_estimate[0],
-                                             self._msg_estimate))
-        self._pub_surface.publish(twist_msg(stamp, out.sliding_surface[0], self._msg_surface))
+        self._pub_wrench.publish(wrench_bytes(stamp, thrust, torque))
+        self._pub_attitude.publish(attitude_bytes(stamp, attitude))
+        self._pub_reference.publish(pose_bytes(stamp, reference.position_m[0].tolist(),
+                                               attitude))
+        self._pub_estimate.publish(accel_bytes(stamp, estimate))
+        self._pub_surface.publish(twist_bytes(stamp, surface))
 
     def _publish_position(self, stamp: int, reference: ReferenceSample) -> None:
         """``output: position_setpoint``: the reference for the autopilot's position loop."""
         q = quaternion_from_euler(0.0, 0.0, float(reference.yaw_rad[0]))
-        pose = pose_msg(stamp, reference.position_m[0], q, self._msg_position)
+        pose = pose_bytes(stamp, reference.position_m[0].tolist(), q)
         self._pub_position.publish(pose)
         self._pub_reference.publish(pose)
         self._counts["accepted"] += 1
@@ -394,11 +385,9 @@ class ControllerNode(Node):
             self._publish_position(stamp, reference)
             return
         level = quaternion_from_euler(0.0, 0.0, self._last_yaw)
-        self._pub_wrench.publish(wrench_msg(stamp, IDLE_THRUST_N, (0.0, 0.0, 0.0),
-                                            self._msg_wrench))
-        self._pub_attitude.publish(quaternion_msg(stamp, level, self._msg_attitude))
-        self._pub_reference.publish(pose_msg(stamp, reference.position_m[0], level,
-                                             self._msg_reference))
+        self._pub_wrench.publish(wrench_bytes(stamp, IDLE_THRUST_N, (0.0, 0.0, 0.0)))
+        self._pub_attitude.publish(attitude_bytes(stamp, level))
+        self._pub_reference.publish(pose_bytes(stamp, reference.position_m[0].tolist(), level))
 
     def _request_disarm(self) -> None:
         """After the touchdown: ask for the disarm, again every :data:`DISARM_RETRY_S` while
@@ -454,8 +443,8 @@ class ControllerNode(Node):
         ramp = min(1.0, max(0.0, (stamp - since) * 1e-9 / self._ramp_s))
         thrust = vehicle.mass_kg * GRAVITY_MPS2 * (1.0 - self._drop * ramp)
         level = quaternion_from_euler(0.0, 0.0, self._last_yaw)
-        self._pub_wrench.publish(wrench_msg(stamp, thrust, (0.0, 0.0, 0.0), self._msg_wrench))
-        self._pub_attitude.publish(quaternion_msg(stamp, level, self._msg_attitude))
+        self._pub_wrench.publish(wrench_bytes(stamp, thrust, (0.0, 0.0, 0.0)))
+        self._pub_attitude.publish(attitude_bytes(stamp, level))
         self._counts["failsafe_commands"] += 1
 
     def _watchdog(self) -> None:

@@ -41,9 +41,10 @@ from ..core.rotations import euler_from_quaternion
 from ..mavlink.bridge import BridgeStatus, MavlinkBridge
 from ..mavlink.bridge.telemetry import VehicleOdometry
 from ..params.bridge import BRIDGE_SCHEMA
-from .conversions import mocap_sample, odometry_msg, stamp_ns, time_msg
+from .conversions import mocap_sample, stamp_ns, time_msg
 from .ros_params import SchemaParameters
 from .runner import run
+from .serialized import odometry_bytes
 
 MAV_SEVERITY_ERROR, MAV_SEVERITY_WARNING, MAV_SEVERITY_DEBUG = 3, 4, 7
 
@@ -197,7 +198,7 @@ class MavlinkBridgeNode(Node):
                                 np.array([odom.angular_velocity_body_radps]))
         stamp = odom.stamp_ns if odom.stamp_ns is not None \
             else self.get_clock().now().nanoseconds
-        self._odom_pub.publish(odometry_msg(stamp, sample))
+        self._odom_pub.publish(odometry_bytes(stamp, sample))
 
     def _log_statustext(self, severity: int, text: str) -> None:
         """STATUSTEXT at the matching ROS severity. One call site per severity: rclpy caches

@@ -57,10 +57,11 @@ from ..mavlink.double.params import VehicleDoubleParams
 from ..mavlink.double.runner import DoubleStepper, create_double
 from ..params.schema import ParameterError, ParamSpec
 from ..params.vehicle_double import PLANT_NODE_SCHEMA
-from .conversions import accel_msg, odometry_msg, stamp_ns, time_msg
+from .conversions import stamp_ns, time_msg
 from .recorder_match import RecorderMatch
 from .ros_params import SchemaParameters, declare
 from .runner import run
+from .serialized import accel_bytes, odometry_bytes
 
 EXTRA = {
     "seed": (0, ParamSpec("seed of turbulence, gusts and sensor noise", low=0, high=2**31 - 1)),
@@ -263,8 +264,8 @@ class PlantNode(Node):
             published = stamp_pub
             if self._clock_pub is not None:
                 self._clock_pub.publish(Clock(clock=time_msg(self._now_ns())))
-            self._odom_pub.publish(odometry_msg(stamp_pub, odom))
-            self._truth_pub.publish(accel_msg(stamp_pub, truth))
+            self._odom_pub.publish(odometry_bytes(stamp_pub, odom))
+            self._truth_pub.publish(accel_bytes(stamp_pub, truth.tolist()))
         if self._lockstep and published is not None:
             self._answered.wait_for(lambda s=published: self._last_cmd_stamp >= s,
                                     timeout=self._lockstep_timeout)
@@ -272,7 +273,8 @@ class PlantNode(Node):
     def _report_standing(self, plant: BatchPlant) -> None:
         """While held: the standing vehicle's exact pose at the sensor rate (module docstring)."""
         if self._ticks % self._per_sample == 0:
-            self._odom_pub.publish(odometry_msg(self._now_ns(), standing_odometry(plant.state)))
+            self._odom_pub.publish(odometry_bytes(self._now_ns(),
+                                                standing_odometry(plant.state)))
 
     def _publish_diagnostics(self) -> None:
         status = DiagnosticStatus(name="adaptive_smc: plant", hardware_id="simulation")
