@@ -7,10 +7,17 @@ slices and the node is closed, destroyed and rclpy shut down in order. The execu
 ``EventsExecutor`` (in Jazzy's ``rclpy.experimental``): measured in ``benchmarks/bench_nodes.py``
 it cuts the odometry→command latency by ≈ 25 % (p50) against the single-threaded executor.
 A refused start-up parameter ends the process with one line naming it and exit status 2.
+
+Once the node is built, everything the start-up created (imports, numba's loaded kernels, the
+node) is moved out of the garbage collector's reach (``gc.freeze``): a full collection walks
+every tracked object, and in the controller process (≈ 145 000 of them) it took 49 ms — a
+stall of 25 control periods at 500 Hz, every ~40 s, seen as the 80-ms latency maximum of
+``benchmarks/bench_nodes.py``. The objects of the running node are still collected.
 """
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -41,6 +48,8 @@ def run(make_node: Callable[[], Node], name: str, argv: Sequence[str] | None = N
         except ParameterError as exc:
             print(f"[ERROR] [{name}] parameter refused: {exc}", file=sys.stderr)
             return EXIT_BAD_PARAMETER
+        gc.collect()
+        gc.freeze()
         executor = EventsExecutor()
         executor.add_node(node)
         while not stop and rclpy.ok():
