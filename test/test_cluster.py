@@ -53,13 +53,16 @@ def cluster(tmp_path_factory):
         client.close()
         yield address
     finally:
-        for proc in procs:
-            proc.terminate()
-        for proc in procs:
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+        # The workers first: a worker whose scheduler is gone retries it for seconds before it
+        # exits (8 s of teardown), one that leaves a live scheduler exits at once (0.3 s).
+        for group in (procs[1:], procs[:1]):
+            for proc in group:
+                proc.terminate()
+            for proc in group:
+                try:
+                    proc.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
 
 
 def _without_timing(doc: dict) -> dict:

@@ -30,7 +30,7 @@ def test_reference_starts_where_the_vehicle_stands_and_is_relative_to_it():
     assert top.velocity_mps[0] == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=30, deadline=None)  # each example: 601 one-sample references (0.1 s)
 @given(st.floats(-50, 50), st.floats(-50, 50), st.floats(-1, 5))
 def test_property_the_take_off_is_continuous_from_any_origin(x, y, z):
     plan = _plan((x, y, z))
