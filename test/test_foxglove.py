@@ -35,7 +35,7 @@ def test_fly_foxglove_streams_odometry_and_tf_to_a_websocket_client(tmp_path: Pa
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_DOMAIN_ID=str(private_domain_id(3)))
     proc = subprocess.Popen([sys.executable, "-m", "adaptive_smc.cli", "fly", "--case", str(CASE),
-                             "--duration", "8", "--out", str(tmp_path / "out"), "--foxglove", "0"],
+                             "--duration", "4", "--out", str(tmp_path / "out"), "--foxglove", "0"],
                             cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)
     try:
         port = None
