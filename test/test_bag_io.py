@@ -23,7 +23,6 @@ from adaptive_smc.bag import (
     read_flight_bag,
     write_flight_bag,
 )
-from adaptive_smc.bag.cdr import FixedLayout
 from adaptive_smc.bag.diagnostics import serialize_diagnostic
 from adaptive_smc.bag.rosbag2_writer import Rosbag2Writer, with_ros_distro
 from adaptive_smc.bag.topics import (
@@ -36,6 +35,7 @@ from adaptive_smc.bag.topics import (
     TopicSpec,
 )
 from adaptive_smc.bag.writer import topic_values
+from adaptive_smc.cdr import FixedLayout
 from adaptive_smc.flight_record import SERIES_SHAPES, FlightRecord
 
 SPEC = {spec.topic: spec for spec in FLIGHT_TOPICS}

@@ -1,10 +1,12 @@
 """The nodes' serialised messages read back by rclpy's own deserialiser (the one every
 subscriber uses): types, frame ids, stamps, field order (a quaternion given w, x, y, z is
-x, y, z, w on the wire)."""
+x, y, z, w on the wire); and their layouts, read from rclpy's message classes, equal to the
+flight-bag table's, read from rosbags' typestore."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from geometry_msgs.msg import (
     AccelStamped,
     PoseStamped,
@@ -17,8 +19,17 @@ from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
 
+from adaptive_smc.bag.topics import FLIGHT_TOPICS, TYPESTORE
+from adaptive_smc.cdr import FixedLayout
 from adaptive_smc.core.plant.sensors import Odometry as OdometrySample
 from adaptive_smc.nodes.serialized import (
+    ACCEL,
+    ATTITUDE,
+    ODOMETRY_LAYOUT,
+    POSE,
+    RCLPY_TYPES,
+    TWIST,
+    WRENCH,
     accel_bytes,
     attitude_bytes,
     odometry_bytes,
@@ -92,3 +103,37 @@ def test_odometry(stamp: int, position: tuple[float, ...], wxyz: tuple[float, ..
     assert xyz(pose.position) == position and (o.w, o.x, o.y, o.z) == wxyz
     assert xyz(twist.linear) == velocity and xyz(twist.angular) == rates
     assert not any(msg.pose.covariance) and not any(msg.twist.covariance)
+
+
+SPEC = {spec.topic: spec for spec in FLIGHT_TOPICS}
+
+
+@pytest.mark.parametrize("topic, ours", [
+    ("/odom", ODOMETRY_LAYOUT), ("/cmd/wrench", WRENCH.layout),
+    ("/cmd/attitude", ATTITUDE.layout), ("/controller/reference", POSE.layout),
+    ("/controller/disturbance_estimate", ACCEL.layout), ("/plant/true_disturbance", ACCEL.layout),
+    ("/controller/sliding_surface", TWIST.layout)], ids=lambda v: v if isinstance(v, str) else "")
+def test_the_nodes_layouts_are_the_bag_tables(topic: str, ours: FixedLayout) -> None:
+    table = SPEC[topic].layout
+    assert (ours.msgtype, ours.size, ours.leaves) == (table.msgtype, table.size, table.leaves)
+    paths = [leaf.path for leaf in table.leaves]
+    numbers = [leaf.dtype.type(i + 1).item() for leaf in table.leaves for i in range(leaf.count)]
+    assert ours.packer(paths).pack(*numbers) == table.packer(paths).pack(*numbers)
+
+
+@pytest.mark.parametrize("msgtype, strings", [
+    ("sensor_msgs/msg/Imu", {"header.frame_id": "imu"}),
+    ("sensor_msgs/msg/Range", {"header.frame_id": "sonar"}),
+    ("sensor_msgs/msg/NavSatStatus", {}), ("geometry_msgs/msg/Inertia", {}),
+    ("std_msgs/msg/ColorRGBA", {}), ("std_msgs/msg/Bool", {}), ("std_msgs/msg/Int64", {}),
+    ("builtin_interfaces/msg/Duration", {})])
+def test_rclpy_definitions_give_the_typestores_layout(msgtype: str,
+                                                      strings: dict[str, str]) -> None:
+    ours, theirs = FixedLayout(RCLPY_TYPES, msgtype, strings), FixedLayout(TYPESTORE, msgtype,
+                                                                           strings)
+    assert (ours.size, ours.leaves) == (theirs.size, theirs.leaves)
+
+
+def test_rclpy_definitions_refuse_what_a_fixed_layout_cannot_hold() -> None:
+    with pytest.raises(ValueError, match="not supported"):
+        FixedLayout(RCLPY_TYPES, "std_msgs/msg/Float64MultiArray", {})

@@ -1,7 +1,7 @@
 """Read a flight bag (this package's writer, or ``ros2 bag record``) into a FlightRecord.
 
 Messages are decoded by ``rosbags``' own CDR deserialiser (``Typestore.deserialize_cdr``),
-independently of the vectorised encoder of :mod:`adaptive_smc.bag.cdr`; only the field *names*
+independently of the vectorised encoder of :mod:`adaptive_smc.cdr`; only the field *names*
 come from the shared topic table. Topic names match exactly or by suffix, so namespaced
 recordings (``/uav1/odom``) are read too.
 """

@@ -14,7 +14,7 @@ What a bag needs so that a 3-D panel can show the flight (REP-105 frame names, E
   latched): the ground plane, the wall (when the case has one) and the reference path.
 
 Every message here has fixed strings and a fixed number of elements, except the static one, so
-they are encoded for all rows at once (:class:`~adaptive_smc.bag.cdr.FixedLayout`); the static
+they are encoded for all rows at once (:class:`~adaptive_smc.cdr.FixedLayout`); the static
 one, a single message, is a ``rosbags`` message object. Both the headless bag writer
 (:mod:`adaptive_smc.bag.writer`) and the live recorder use this module, so a bag from
 ``make experiment`` and one from ``adaptive-smc fly`` show the same scene.
@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from adaptive_smc.bag.cdr import FixedLayout
 from adaptive_smc.bag.topics import (
     BODY_FRAME,
     MARKER_MSGTYPE,
@@ -34,6 +33,7 @@ from adaptive_smc.bag.topics import (
     TYPESTORE,
     WORLD_FRAME,
 )
+from adaptive_smc.cdr import FixedLayout
 
 REFERENCE_FRAME = "reference"
 """Child frame of the reference pose in ``/tf``."""

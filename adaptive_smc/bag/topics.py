@@ -14,8 +14,8 @@ from functools import cached_property
 from rosbags.rosbag2.metadata import Qos
 from rosbags.typesys import Stores, get_typestore
 
-from adaptive_smc.bag.cdr import FixedLayout
 from adaptive_smc.bag.rosbag2_writer import offered_qos
+from adaptive_smc.cdr import FixedLayout
 
 #: Message definitions used for writing and reading (ROS 2 Jazzy common_interfaces).
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

@@ -3,7 +3,7 @@
 Each series of the record goes out on its topic (:data:`~adaptive_smc.bag.topics.FLIGHT_TOPICS`),
 one message per record row, with ``header.stamp`` = bag log time = the row's ``stamp_ns``.
 The fixed-size flight messages are encoded for all rows at once
-(:class:`~adaptive_smc.bag.cdr.FixedLayout`); the header JSON and diagnostics, a handful of
+(:class:`~adaptive_smc.cdr.FixedLayout`); the header JSON and diagnostics, a handful of
 messages, go through ``rosbags``' serialiser.
 """
 

@@ -1,4 +1,4 @@
-"""Vectorised CDR encoding of fixed-size ROS 2 messages.
+"""CDR encoding of fixed-size ROS 2 messages: vectorised for bags, one at a time for nodes.
 
 ROS 2 serialises messages as OMG CDR: a 4-byte encapsulation header (``00 01 00 00`` =
 little-endian CDR), then the fields in declaration order, each primitive aligned to its own
@@ -9,13 +9,16 @@ When every string field of a message type holds a constant (the frame ids of thi
 topics) and every sequence a constant number of elements (the transforms of a ``/tf`` message,
 the markers of a marker array; a sequence is a ``uint32`` count, then its elements), every
 message of that type has the same size and the same field offsets. A
-:class:`FixedLayout` computes those offsets once from the type's definition in a ``rosbags``
-typestore and then encodes ``n`` messages at once into one ``(n, size)`` byte array through a
-NumPy structured dtype, instead of serialising message objects one by one.
+:class:`FixedLayout` computes those offsets once from the type's field definitions — a
+``rosbags`` typestore's (the bag writer) or any mapping of the same form
+(:class:`adaptive_smc.nodes.serialized.RclpyFieldDefinitions`, read from rclpy's message
+classes, so that a node need not load a typestore) — and then encodes ``n`` messages at once
+into one ``(n, size)`` byte array through a NumPy structured dtype, instead of serialising
+message objects one by one.
 
 The same layout serialises one message at a time for a node's latency path
 (:meth:`FixedLayout.packer`): the layout's bytes with the numbers packed in by :mod:`struct`,
-published as serialised data (rclpy's ``Publisher.publish(bytes)``), ≈ 1 µs where rclpy's
+published as serialised data (rclpy's ``Publisher.publish(bytes)``), ≈ 2 µs where rclpy's
 conversion of a message object costs ≈ 10 µs (docs/design.md, "Serialised publishing").
 
 This module is the *encoder* only; bags are decoded with ``rosbags``' own deserialiser, and the
@@ -27,11 +30,11 @@ from __future__ import annotations
 import struct
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 from rosbags.interfaces import Nodetype
-from rosbags.typesys.store import Typestore
 
 #: CDR encapsulation header: representation CDR_LE, options 0.
 ENCAPSULATION_HEADER = b"\x00\x01\x00\x00"
@@ -51,6 +54,15 @@ STRUCT_CODES: dict[tuple[str, int], str] = {
     ("b", 1): "?", ("i", 1): "b", ("u", 1): "B", ("i", 2): "h", ("u", 2): "H", ("i", 4): "i",
     ("u", 4): "I", ("i", 8): "q", ("u", 8): "Q", ("f", 4): "f", ("f", 8): "d",
 }
+
+
+class FieldDefinitions(Protocol):
+    """Where a layout reads message definitions: ``fielddefs[type name][1]`` is the list of
+    ``(field name, (Nodetype, detail))`` of that type, as in a ``rosbags`` typestore
+    (``"geometry_msgs/msg/Wrench"``; ``detail`` ``("float64", 0)`` for a primitive, a type
+    name for a message, ``((Nodetype.BASE, ("float64", 0)), 36)`` for a fixed array)."""
+
+    fielddefs: Mapping[str, tuple[Any, list[tuple[str, tuple[Any, Any]]]]]
 
 
 @dataclass(frozen=True)
@@ -79,7 +91,9 @@ class FixedLayout:
     """CDR byte layout of one message type whose string fields all hold fixed values.
 
     Args:
-        typestore: typestore that defines ``msgtype`` (e.g. ``Stores.ROS2_JAZZY``).
+        typestore: the definitions of ``msgtype`` and the types it contains: a ``rosbags``
+            typestore (e.g. ``Stores.ROS2_JAZZY``; :meth:`message` needs one) or any
+            :class:`FieldDefinitions`.
         msgtype: ROS 2 type name, e.g. ``"nav_msgs/msg/Odometry"``.
         strings: value of every string field, by dotted path (e.g.
             ``{"header.frame_id": "world"}``); an element of a sequence is addressed by its
@@ -96,7 +110,7 @@ class FixedLayout:
             a string / sequence of the type.
     """
 
-    def __init__(self, typestore: Typestore, msgtype: str, strings: Mapping[str, str],
+    def __init__(self, typestore: FieldDefinitions, msgtype: str, strings: Mapping[str, str],
                  sequences: Mapping[str, int] | None = None,
                  default_string: str | None = None) -> None:
         self.msgtype = msgtype
@@ -243,7 +257,8 @@ class FixedLayout:
         return out
 
     def message(self, values: Mapping[str, ArrayLike]) -> object:
-        """One message as a ``rosbags`` message object: the per-message reference path.
+        """One message as a ``rosbags`` message object: the per-message reference path (for a
+        layout read from a ``rosbags`` typestore).
 
         Args:
             values: as for :meth:`encode`, but for a single message (a leaf takes a scalar or
