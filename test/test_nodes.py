@@ -411,6 +411,19 @@ def test_signal_ends_nodes_cleanly(node_launcher: NodeLauncher, ros_client: RosC
         assert_clean_exit(node, node.stop(sig))
 
 
+def test_a_plant_waiting_in_lockstep_stops_at_once(node_launcher: NodeLauncher,
+                                                    ros_client: RosClient) -> None:
+    """SIGINT ends a lockstep plant that waits for a command nobody sends: the stop ends the
+    wait (it waited out ``lockstep_timeout_s``, 1 s at every test's teardown, and a long
+    one outlived the 2-s join of the physics thread, which the plant now reports)."""
+    odom = ros_client.subscribe(Odometry, "odom", sensor_qos())
+    ros_client.publisher(WrenchStamped, "cmd/wrench")  # a controller that never answers
+    plant = node_launcher.start_plant("-p", "lockstep_timeout_s:=30.0")
+    wait_until(lambda: len(odom) > 0, 30, "the plant's first sample")
+    assert_clean_exit(plant, plant.stop(signal.SIGINT))
+    assert "did not stop" not in plant.output(), plant.describe()
+
+
 # ------------------------------------------------------------------------- g. services
 
 

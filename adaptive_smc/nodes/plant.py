@@ -63,6 +63,9 @@ from .ros_params import SchemaParameters, declare
 from .runner import run
 from .serialized import accel_bytes, odometry_bytes
 
+THREAD_STOP_S = 2.0
+"""Longest wait for the physics thread at :meth:`PlantNode.close` [s]."""
+
 EXTRA = {
     "seed": (0, ParamSpec("seed of turbulence, gusts and sensor noise", low=0, high=2**31 - 1)),
     "clock.mode": ("wall", ParamSpec("time source", choices=("wall", "sim"))),
@@ -267,8 +270,8 @@ class PlantNode(Node):
             self._odom_pub.publish(odometry_bytes(stamp_pub, odom))
             self._truth_pub.publish(accel_bytes(stamp_pub, truth.tolist()))
         if self._lockstep and published is not None:
-            self._answered.wait_for(lambda s=published: self._last_cmd_stamp >= s,
-                                    timeout=self._lockstep_timeout)
+            self._answered.wait_for(lambda s=published: self._last_cmd_stamp >= s
+                                    or not self._running, timeout=self._lockstep_timeout)
 
     def _report_standing(self, plant: BatchPlant) -> None:
         """While held: the standing vehicle's exact pose at the sensor rate (module docstring)."""
@@ -302,7 +305,9 @@ class PlantNode(Node):
         self._running = False
         with self._answered:
             self._answered.notify_all()
-        self._thread.join(timeout=2.0)
+        self._thread.join(timeout=THREAD_STOP_S)
+        if self._thread.is_alive():
+            self.get_logger().error(f"physics thread did not stop within {THREAD_STOP_S:g} s")
         if self._stepper is not None:
             self._stepper.double.stop()
 
