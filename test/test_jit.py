@@ -78,12 +78,16 @@ print(len(misses), *misses, sep="\\n")
 
 
 @pytest.mark.slow
-def test_adaptive_smc_compile_fills_the_cache(tmp_path):
+def test_after_adaptive_smc_compile_a_new_process_compiles_nothing():
     """After ``adaptive-smc compile`` (its first flights in two processes writing one cache),
     a new process flying every scenario with every controller compiles no kernel at all: each
-    one it calls is a cache hit (numba's own per-dispatcher statistics)."""
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
-    env["ADAPTIVE_SMC_CACHE_DIR"] = str(tmp_path)
+    one it calls is a cache hit (numba's own per-dispatcher statistics).
+
+    On the cache the suite itself uses: ``make test`` has just filled it from empty (a clean
+    clone's cache is empty: its key is the source version) with the same command, so compiling
+    into a second, empty one here would only repeat those 12 s of both cores beside the other
+    worker's wall-clock tests; run alone on an empty cache, this test compiles it itself."""
+    env = dict(os.environ)
     done = subprocess.run([sys.executable, "-m", "adaptive_smc.cli", "compile"], env=env,
                           capture_output=True, text=True, timeout=600, check=True)
     assert "done in" in done.stdout
