@@ -85,5 +85,7 @@ def test_sitl_run_on_the_double_engages_takes_off_lands_disarms_and_stops_everyt
     origin_z = float(engaged[0]["origin_m"].split(",")[2])
     assert origin_z == pytest.approx(0.1, abs=0.05)  # took off from where it stood
     metrics = phase_metrics(read_records([outcome.bag], workers=1)[0], plan)
-    assert metrics["takeoff_max_error_m"] < 0.15, metrics
+    # 0.12–0.14 m in ten runs on 2026-12-22 (the PX4 double lags the 3-s climb); 0.51 m with
+    # the kernels compiling during the flight. The former 0.15 left no room for the first.
+    assert metrics["takeoff_max_error_m"] < 0.2, metrics
     assert max(metrics["hold_mean_error_m"].values()) < 0.02, metrics
