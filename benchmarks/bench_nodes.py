@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import math
 import sys
 import tempfile
@@ -136,10 +137,14 @@ def measure_burst(node: NodeProcess, publisher, commands: TopicLog, rate_hz: flo
     publish_burst(publisher, rate_hz, 1.0)  # steady state before measuring
     time.sleep(SETTLE_S)
     start = len(commands)
-    t0 = time.perf_counter()
-    sent = publish_burst(publisher, rate_hz, duration_s)
-    send_rate = len(sent) / (time.perf_counter() - t0)
-    time.sleep(SETTLE_S)
+    gc.disable()  # the driver's own collections would delay its receipt stamps (as timeit)
+    try:
+        t0 = time.perf_counter()
+        sent = publish_burst(publisher, rate_hz, duration_s)
+        send_rate = len(sent) / (time.perf_counter() - t0)
+        time.sleep(SETTLE_S)
+    finally:
+        gc.enable()
     answers: dict[int, int] = {}
     for item in commands.snapshot(start):
         answers.setdefault(stamp_ns(item.msg.header.stamp), item.received_ns)
