@@ -188,6 +188,7 @@ class ControllerNode(Node):
         self._disarm_attempts = 0
         self._ctrl = AdaptiveSlidingModeController([self.params.controller])
         self._trajectory = self.params.reference.trajectory()
+        self._trajectory.sample(np.zeros(1))  # its kernel loaded before the first odometry
         self._setpoint: PoseStamped | None = None
         self._t0_ns: int | None = None
         self._gate = SampleGate(self._timeout_ns)
@@ -249,6 +250,7 @@ class ControllerNode(Node):
             fresh.take_adaptation_from(self._ctrl)
             self._ctrl = fresh
             self._trajectory = root.reference.trajectory()
+            self._trajectory.sample(np.zeros(1))
 
     def _reference(self, t_s: float, state: VehicleState) -> ReferenceSample:
         """The reference at ``t_s``: the ``reference`` topic's setpoint while it arrives, else
