@@ -7,7 +7,8 @@
     no control law) and against the controller (case 3: adaptive, N = 40), alternately in
     ``--rounds`` rounds (a fresh process each) so a change of the machine's load hits both.
     Prints p50/p99 latency [ms], the controller/echo ratios (targets: p50 ≤ 1.3× (issue 10),
-    p99 ≤ 2×; six rounds by default: a round's p50 moves by ±0.1 ms with the machine),
+    p99 ≤ 2×; fifteen rounds of 4 s by default: a round's p50 moves by ±0.1 ms with the
+    machine, and six rounds of 2 s scattered ±0.05 around the ratio fifteen gave),
     dropped samples (sent − answered) and the controller's own refusal counters.
 (ii) The plant holding real time: ``physics_rate_hz 1000``, ``sensor.rate_hz 200``, wall clock,
     flown by the controller, for ``--plant-s``. Prints the ``late_tick_fraction`` of its
@@ -270,10 +271,10 @@ def plant_benchmark(launcher: NodeLauncher, client: RosClient, duration_s: float
 def main() -> int:
     """Run both benchmarks; print the numbers."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--latency-s", type=float, default=24.0,
+    parser.add_argument("--latency-s", type=float, default=60.0,
                         help="bursts per node, summed over the rounds [s]")
     parser.add_argument("--rate-hz", type=float, default=500.0, help="odometry rate [Hz]")
-    parser.add_argument("--rounds", type=int, default=6,
+    parser.add_argument("--rounds", type=int, default=15,
                         help="alternating echo/controller rounds (the burst is split)")
     parser.add_argument("--plant-s", type=float, default=20.0, help="plant run [s]")
     args = parser.parse_args()
