@@ -8,7 +8,7 @@
     ``--rounds`` rounds (a fresh process each) so a change of the machine's load hits both.
     Prints p50/p99 latency [ms], the controller/echo ratios (targets: p50 ≤ 1.3× (issue 10),
     p99 ≤ 2×; fifteen rounds of 4 s by default: a round's p50 moves by ±0.1 ms with the
-    machine, and six rounds of 2 s scattered ±0.05 around the ratio fifteen gave),
+    machine, and single runs of six rounds scattered ±0.05 around the ratio fifteen gave),
     dropped samples (sent − answered) and the controller's own refusal counters.
 (ii) The plant holding real time: ``physics_rate_hz 1000``, ``sensor.rate_hz 200``, wall clock,
     flown by the controller, for ``--plant-s``. Prints the ``late_tick_fraction`` of its
