@@ -25,7 +25,7 @@ from adaptive_smc.core.plant.sensors import Odometry as OdometrySample
 from adaptive_smc.nodes.serialized import (
     ACCEL,
     ATTITUDE,
-    ODOMETRY_LAYOUT,
+    ODOMETRY,
     POSE,
     RCLPY_TYPES,
     TWIST,
@@ -109,7 +109,7 @@ SPEC = {spec.topic: spec for spec in FLIGHT_TOPICS}
 
 
 @pytest.mark.parametrize("topic, ours", [
-    ("/odom", ODOMETRY_LAYOUT), ("/cmd/wrench", WRENCH.layout),
+    ("/odom", ODOMETRY.layout), ("/cmd/wrench", WRENCH.layout),
     ("/cmd/attitude", ATTITUDE.layout), ("/controller/reference", POSE.layout),
     ("/controller/disturbance_estimate", ACCEL.layout), ("/plant/true_disturbance", ACCEL.layout),
     ("/controller/sliding_surface", TWIST.layout)], ids=lambda v: v if isinstance(v, str) else "")

@@ -29,7 +29,7 @@ from geometry_msgs.msg import (
 from nav_msgs.msg import Odometry
 from rosbags.interfaces import Nodetype
 
-from ..cdr import FixedLayout, MessagePacker
+from ..cdr import FixedLayout
 from ..core.plant.sensors import Odometry as OdometrySample
 
 WORLD_FRAME = "world"
@@ -95,11 +95,13 @@ def layout(message_class: type, frame_id: str, child_frame_id: str | None = None
 
 
 class StampedSerializer:
-    """One stamped message type with its fixed frame: stamp + the numbers of one field."""
+    """One stamped message type with its fixed frame (and child frame): stamp + the numbers of
+    the ``body`` fields, the other fields zero."""
 
-    def __init__(self, message_class: type, frame_id: str, body: str) -> None:
-        self.layout = layout(message_class, frame_id)
-        self._packer = self.layout.packer((STAMP_FIELD, body))
+    def __init__(self, message_class: type, frame_id: str, *body: str,
+                 child_frame_id: str | None = None) -> None:
+        self.layout = layout(message_class, frame_id, child_frame_id)
+        self._packer = self.layout.packer((STAMP_FIELD, *body))
 
     def __call__(self, stamp_ns: int, *numbers: float) -> bytes:
         """The message stamped ``stamp_ns`` [ns] with the body's ``numbers`` in declaration
@@ -113,10 +115,9 @@ ATTITUDE = StampedSerializer(QuaternionStamped, WORLD_FRAME, "quaternion")
 POSE = StampedSerializer(PoseStamped, WORLD_FRAME, "pose")
 ACCEL = StampedSerializer(AccelStamped, WORLD_FRAME, "accel")
 TWIST = StampedSerializer(TwistStamped, WORLD_FRAME, "twist")
-ODOMETRY_LAYOUT = layout(Odometry, WORLD_FRAME, BODY_FRAME)
-_ODOMETRY: MessagePacker = ODOMETRY_LAYOUT.packer((
-    STAMP_FIELD, "pose.pose.position", "pose.pose.orientation", "twist.twist.linear",
-    "twist.twist.angular"))
+ODOMETRY = StampedSerializer(Odometry, WORLD_FRAME, "pose.pose.position",
+                             "pose.pose.orientation", "twist.twist.linear",
+                             "twist.twist.angular", child_frame_id=BODY_FRAME)
 
 
 def wrench_bytes(stamp_ns: int, thrust_n: float, torque_nm: Sequence[float]) -> bytes:
@@ -156,7 +157,6 @@ def odometry_bytes(stamp_ns: int, sample: OdometrySample, index: int = 0) -> byt
     """``odom``, ``vehicle/odom`` (nav_msgs/Odometry, frame world, child base_link): flight
     ``index`` of an odometry sample — pose in world, twist in base_link; covariances zero."""
     w, x, y, z = sample.orientation_wxyz[index].tolist()
-    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-    return _ODOMETRY.pack(sec, nanosec, *sample.position_m[index].tolist(), x, y, z, w,
-                          *sample.velocity_body_mps[index].tolist(),
-                          *sample.angular_velocity_body_radps[index].tolist())
+    return ODOMETRY(stamp_ns, *sample.position_m[index].tolist(), x, y, z, w,
+                    *sample.velocity_body_mps[index].tolist(),
+                    *sample.angular_velocity_body_radps[index].tolist())
