@@ -37,3 +37,22 @@ def paper_case_files() -> list[Path]:
     """The three paper case files, in order."""
     directory = config_dir()
     return [directory / f"{name}.yaml" for name in PAPER_CASES]
+
+
+def resolve_params_file(argument: str, value: str, directory: Path) -> Path:
+    """The params file a launch argument names: an existing file as given, or a bare name
+    (with or without ``.yaml``) of a file in ``directory`` (the installed ``config/``).
+
+    Raises ``ValueError`` with one line naming the argument, the value and what is allowed —
+    a launch must stop on it, not run its nodes on their built-in defaults.
+    """
+    given = Path(value).expanduser()
+    if given.is_file():
+        return given.resolve()
+    if given.name == value:  # a bare name: looked up among the shipped files
+        for candidate in (directory / value, directory / f"{value}.yaml"):
+            if candidate.is_file():
+                return candidate
+    shipped = sorted(p.stem for p in directory.glob("*.yaml"))
+    raise ValueError(f"{argument}:={value}: no such params file; give a path to a params YAML "
+                     f"or one of {', '.join(shipped)} (in {directory})")

@@ -44,3 +44,20 @@ def test_launch_file_compiles_and_starts_installed_executables(path: Path):
     for package, executable in launched:
         assert package == "adaptive_smc"
         assert executable in executables, f"{path.name}: {executable} is not installed"
+
+
+@pytest.mark.parametrize("path", LAUNCH_FILES, ids=lambda p: p.name)
+def test_launch_file_resolves_its_params_argument_before_any_node_starts(path: Path):
+    """The params file reaches the nodes only through ``resolve_params_file`` inside an
+    OpaqueFunction: a launch argument passed straight to ``parameters=`` let a wrong case name
+    through (launch_ros warned "not a file" and the nodes flew their built-in defaults)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+    assert any(getattr(c.func, "id", "") == "OpaqueFunction" for c in calls)
+    resolved = [c for c in calls if getattr(c.func, "id", "") == "resolve_params_file"]
+    assert len(resolved) == 1
+    argument = ast.literal_eval(resolved[0].args[0])
+    configs = [c for c in calls if getattr(c.func, "id", "") == "LaunchConfiguration"
+               and ast.literal_eval(c.args[0]) == argument]
+    assert len(configs) == 1 and configs[0] in list(ast.walk(resolved[0])), \
+        f"{path.name}: {argument} is read somewhere other than through resolve_params_file"

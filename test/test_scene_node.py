@@ -53,3 +53,4 @@ def test_scene_node_publishes_markers_and_the_latched_static_scene(node_launcher
     if tf_message_class() is None:  # pip-only: said once, not published
         assert "no tf2_msgs" in node.stderr() + node.stdout()
     assert node.alive(), node.describe()
+    assert node.stop() == 0, node.describe()  # SIGINT: a clean exit (it was 1, KeyError: 0)

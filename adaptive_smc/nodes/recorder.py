@@ -220,7 +220,7 @@ class RecorderNode(Node):
                               else ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.VOLATILE)
 
-        self._clock = self.get_clock()
+        self._receipt_clock = self.get_clock()
         # odom last: a plant that starts once its odom has subscribers (start.odom_subscribers)
         # then finds every other subscription of this recorder already created.
         subscriptions = sorted(zip(topics, resolved, classes, connections),
@@ -270,7 +270,7 @@ class RecorderNode(Node):
     def _on_message(self, connection: Connection, data: bytes) -> None:
         """Store one message's serialised bytes, stamped with the receive time (and the scene
         messages it makes)."""
-        log_ns = self._clock.now().nanoseconds
+        log_ns = self._receipt_clock.now().nanoseconds
         self._writer.write(connection, log_ns, data)
         if self._scene is not None and connection.id in self._scene_inputs:
             self._write_scene(self._scene.feed(self._scene_inputs[connection.id], log_ns, data))

@@ -60,12 +60,13 @@ class SceneNode(Node):
             self._scene.wall = Wall(tuple(values["wall.point_m"]), tuple(values["wall.normal"]))
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              reliability=ReliabilityPolicy.RELIABLE)
-        self._publishers = {MARKERS_TOPIC: self.create_publisher(MarkerArray, MARKERS_TOPIC, 10),
-                            STATIC_MARKERS_TOPIC: self.create_publisher(
-                                MarkerArray, STATIC_MARKERS_TOPIC, latched)}
+        # not ``self._publishers``: that is rclpy.Node's own list, which destroy_node walks
+        self._scene_publishers = {
+            MARKERS_TOPIC: self.create_publisher(MarkerArray, MARKERS_TOPIC, 10),
+            STATIC_MARKERS_TOPIC: self.create_publisher(MarkerArray, STATIC_MARKERS_TOPIC, latched)}
         tf_class = tf_message_class()
         if tf_class is not None:
-            self._publishers[TF_TOPIC] = self.create_publisher(tf_class, TF_TOPIC, 100)
+            self._scene_publishers[TF_TOPIC] = self.create_publisher(tf_class, TF_TOPIC, 100)
         else:
             self.get_logger().warning("no tf2_msgs for rclpy here (pip-only install): /tf is "
                                       "not published live; the recorder writes it into bags "
@@ -77,15 +78,15 @@ class SceneNode(Node):
             qos = qos_profile_sensor_data if is_odometry(topic) else 10
             self.create_subscription(message_class(KNOWN_TYPES[known]), topic,
                                      partial(self._on_message, known), qos, raw=True)
-        self.get_logger().info("scene: " + ", ".join(sorted(self._publishers)))
+        self.get_logger().info("scene: " + ", ".join(sorted(self._scene_publishers)))
 
     def _on_message(self, known: str, data: bytes) -> None:
         log_ns = self.get_clock().now().nanoseconds
         for topic, _, message in self._scene.feed(known, log_ns, data):
-            if topic in self._publishers:
-                self._publishers[topic].publish(message)
+            if topic in self._scene_publishers:
+                self._scene_publishers[topic].publish(message)
         if (static := self._scene.static_due(time.monotonic())) is not None:
-            self._publishers[STATIC_MARKERS_TOPIC].publish(static[2])
+            self._scene_publishers[STATIC_MARKERS_TOPIC].publish(static[2])
 
 
 def main(argv: list[str] | None = None) -> int:
