@@ -37,6 +37,8 @@ class ScriptedAutopilot:
         self.params: dict[str, float] = {}
         self.param_types: dict[str, int] = {}
         """MAV_PARAM_TYPE per name in PARAM_VALUE answers (default 6, INT32)."""
+        self.read_only: set[str] = set()
+        """Names whose PARAM_SET is answered with the unchanged value (a refused write)."""
         self.received: dict[str, list] = defaultdict(list)
         self.heartbeats = True
         self.timesync_clock_ns = None
@@ -83,8 +85,10 @@ class ScriptedAutopilot:
                 self.send("timesync", self.timesync_clock_ns(), msg.ts1)
             elif kind == "PARAM_SET":
                 name = msg.param_id
-                self.params[name] = msg.param_value
-                self.send("param_value", name.encode(), msg.param_value, 6, 1, 0)
+                if name not in self.read_only:
+                    self.params[name] = msg.param_value
+                self.send("param_value", name.encode(), self.params.get(name, msg.param_value),
+                          self.param_types.get(name, 6), 1, 0)
             elif kind == "PARAM_REQUEST_READ" and msg.param_id in self.params:
                 self.send("param_value", msg.param_id.encode(), self.params[msg.param_id],
                           self.param_types.get(msg.param_id, 6), 1, 0)

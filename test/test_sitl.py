@@ -277,7 +277,7 @@ def test_on_mocap_gps_off_the_ekf_fuses_the_vicon_and_the_vehicle_tracks_the_tru
     assert not outcome.failure, outcome.failure
     assert outcome.engaged and outcome.landed and outcome.disarmed
     assert outcome.left_running == []
-    params = outcome.autopilot_params  # read back from the autopilot by the vicon process
+    params = outcome.autopilot_params  # read back from the vehicle before the flight
     assert params["params_confirmed"] == params["params_expected"] != "0", params
     _nothing_lost(outcome.bag)
     record = read_records([outcome.bag], workers=1)[0]

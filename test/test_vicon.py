@@ -8,9 +8,6 @@ import math
 import os
 import struct
 import subprocess
-import sys
-import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -336,52 +333,3 @@ def test_parameter_file_names_the_line_and_refuses_a_non_number(tmp_path: Path):
     bad.write_text("# fine\nEKF2_EV_CTRL eleven\n", encoding="utf-8")
     with pytest.raises(ValueError, match=r"bad.params:2: EKF2_EV_CTRL: value 'eleven'"):
         parameter_file(bad)
-
-
-@pytest.mark.ros
-@pytest.mark.mavlink
-def test_vicon_reads_the_autopilot_parameters_back_and_reports_one_not_in_effect(
-        node_launcher, tmp_path: Path):
-    """The Vicon process asks a (scripted, PX4-speaking) autopilot for every parameter of the
-    set-up over real MAVLink once the truth flows, decodes PX4's byte-wise integers, and
-    reports (log warning, ``vicon/state``) the one whose value the autopilot did not take —
-    what the PX4 v1.15.4 runs needed (their GPS-off parameters were silently ignored)."""
-    from mavlink_endpoint import ScriptedAutopilot
-
-    from adaptive_smc.live.fly import free_loopback_port
-
-    expected = tmp_path / "mocap.params"
-    expected.write_text("EKF2_GPS_CTRL 0\nEKF2_HGT_REF 3   # vision\nEKF2_EVP_NOISE 0.01\n",
-                        encoding="utf-8")
-    port = free_loopback_port()
-    vicon = node_launcher.start_command("vicon", [
-        sys.executable, "-m", "adaptive_smc.live.vicon_node", "--ros-args", "-p",
-        "autopilot:=px4", "-p", f"url:=udpin:127.0.0.1:{port}", "-p",
-        f"expect_params:={expected}"])
-    autopilot = ScriptedAutopilot(f"udpout:127.0.0.1:{port}")
-    as_int32 = {name: struct.unpack("<f", struct.pack("<i", value))[0]
-                for name, value in (("EKF2_GPS_CTRL", 7), ("EKF2_HGT_REF", 3))}
-    autopilot.params.update(as_int32, EKF2_EVP_NOISE=0.01)
-    autopilot.param_types["EKF2_EVP_NOISE"] = 9  # REAL32
-    streaming = threading.Event()
-
-    def truth() -> None:  # the simulator's ground truth, 50 Hz
-        while not streaming.wait(0.02):
-            autopilot.send("hil_state_quaternion", int(time.monotonic() * 1e6), [1, 0, 0, 0],
-                           0, 0, 0, 473977000, 85456000, 488000, 0, 0, 0, 0, 0, 0, 0, 0)
-
-    sender = threading.Thread(target=truth, daemon=True)
-    sender.start()
-    try:
-        # read from the process's log, not over DDS: two clean-clone CI runs late in the suite
-        # never discovered the process's vicon/state publisher (60 s), as with the known
-        # held-plant case; the same report is in vicon/state (params_* keys)
-        out = vicon.wait_for_output("autopilot parameters not in effect", timeout_s=60.0)
-        assert "autopilot parameters not in effect: EKF2_GPS_CTRL = 7 (expected 0)" in out
-        assert "EKF2_HGT_REF" not in out.split("not in effect")[-1].splitlines()[0]
-        names = {m.param_id for m in autopilot.messages("PARAM_REQUEST_READ")}
-        assert names == {"EKF2_GPS_CTRL", "EKF2_HGT_REF", "EKF2_EVP_NOISE"}
-    finally:
-        streaming.set()
-        sender.join(timeout=1.0)
-        autopilot.close()

@@ -63,6 +63,12 @@ def decoded_value(param_value: float, param_type: int, autopilot: str) -> float:
     return float(param_value)
 
 
+def same_value(actual: float, wanted: float, tolerance: float = 1e-6) -> bool:
+    """Whether a parameter's ``actual`` value counts as ``wanted``: within ``tolerance``
+    relative (absolute below 1; PARAM_VALUE's float field holds 24 bits)."""
+    return abs(actual - wanted) <= tolerance * max(1.0, abs(wanted))
+
+
 ALTERNATIVES = "/"
 """Separates the names one parameter has in different releases (``GPS_TYPE/GPS1_TYPE``:
 ArduPilot 4.6 renamed GPS_TYPE, and 4.5 ignores GPS1_TYPE in a defaults file silently)."""
@@ -102,16 +108,18 @@ class ParameterCheck:
         if name in self._key:
             self.actual[name] = value
 
-    def _answered(self, key: str) -> list[str]:
+    def answered(self, key: str) -> list[str]:
+        """The names of ``key`` that have answered."""
         return [name for name in names_of(key) if name in self.actual]
 
-    def _differs(self, name: str) -> bool:
-        want = self.expected[self._key[name]]
-        return abs(self.actual[name] - want) > self.tolerance * max(1.0, abs(want))
+    def differs(self, name: str) -> bool:
+        """Whether answered ``name``'s value is not the expected one."""
+        return not same_value(self.actual[name], self.expected[self._key[name]],
+                              self.tolerance)
 
     def pending(self) -> list[str]:
         """Expected keys no name of which has answered yet, in the file's order."""
-        return [key for key in self.expected if not self._answered(key)]
+        return [key for key in self.expected if not self.answered(key)]
 
     def requests(self) -> list[str]:
         """The names to ask for: every name of every pending key."""
@@ -120,12 +128,12 @@ class ParameterCheck:
     def mismatches(self) -> list[str]:
         """``NAME = actual (expected e)`` for every answered name whose value differs."""
         return [f"{name} = {self.actual[name]:g} (expected {self.expected[self._key[name]]:g})"
-                for name in self.actual if self._differs(name)]
+                for name in self.actual if self.differs(name)]
 
     def values(self) -> dict[str, str]:
         """Key/values for a status message: counts and the mismatches."""
-        confirmed = [key for key in self.expected if self._answered(key)
-                     and not any(self._differs(name) for name in self._answered(key))]
+        confirmed = [key for key in self.expected if self.answered(key)
+                     and not any(self.differs(name) for name in self.answered(key))]
         return {"params_expected": str(len(self.expected)),
                 "params_confirmed": str(len(confirmed)),
                 "params_mismatch": "; ".join(self.mismatches()),

@@ -44,7 +44,7 @@ from pathlib import Path
 
 from ..bag.topics import DIAGNOSTICS_TOPIC, INFO_TOPIC, MATCHED_TOPIC
 from ..resources import config_dir
-from .autopilot_params import ParameterCheck, expanded, merge_parameter_files, parameter_file
+from .autopilot_params import expanded, merge_parameter_files, parameter_file
 from .fly import init_rclpy_in, ros_environment, start_logged
 
 CONTROLLERS = ("asmc", "autopilot")
@@ -53,6 +53,8 @@ BOOT_TIMEOUT_S = 200.0
 """Cold boot to hand-over, at most (ArduCopter's EKF needs 10–40 s for a position, PX4 SIH's
 EKF2 ~70 s to align with SIH's IMU noise modelled; the bridge's own ``auto_timeout_s`` of the
 shipped files is below this) [s]."""
+PARAMS_TIMEOUT_S = 60.0
+"""Boot to every autopilot parameter read back (and written), at most, per boot [s]."""
 LANDING_TIMEOUT_S = 60.0
 """From the planned landing start to the disarm, at most [s]."""
 LINGER_S = 5.0
@@ -153,12 +155,11 @@ def px4_etc_dir(binary: Path) -> Path | None:
 
 
 PX4_RC_PARAMS = "px4-rc.params"
-"""The script PX4's etc/init.d-posix/rcS sources ("user defined params for instances can be
-in PATH") after the airframe's defaults and before the simulator starts; PX4 finds it in
-``PATH`` (its own ``bin/`` first, the build's ``etc/init.d-posix`` with an empty one last).
-The same hook in every PX4 release since 1.11: the ``PX4_PARAM_<NAME>`` environment variables
-used before exist only in releases after 1.15, and v1.15.4 silently ignored them (the
-mocap runs then flew on GPS + barometer)."""
+"""The script PX4 v1.15's etc/init.d-posix/rcS sources ("user defined params for instances
+can be in PATH") after the airframe's defaults and before the simulator starts; PX4 finds it
+in ``PATH``. PX4 main has no such hook but a ``PX4_PARAM_<NAME>`` environment loop at the same
+place, which v1.15.4 lacks: each release silently ignores the other's. Both are passed; neither
+is trusted — :mod:`.param_sync` confirms every value from the vehicle."""
 
 
 def write_px4_rc_params(params: Path, directory: Path) -> Path:
@@ -175,13 +176,16 @@ def write_px4_rc_params(params: Path, directory: Path) -> Path:
 def _px4_command(binary: Path, workdir: Path, params: Path | None
                  ) -> tuple[list[str], dict[str, str]]:
     """PX4 SITL with the SIH simulator, quadrotor airframe 10040, daemon mode; ``params``
-    through a ``px4-rc.params`` in ``workdir/../px4_params`` (:data:`PX4_RC_PARAMS`)."""
+    through both start-up hooks (:data:`PX4_RC_PARAMS`): a ``px4-rc.params`` in
+    ``workdir/../px4_params`` and ``PX4_PARAM_<NAME>`` variables."""
     etc = px4_etc_dir(binary)
     env = {"PX4_SYS_AUTOSTART": "10040", "PX4_SIM_MODEL": "sihsim_quadx",
            "PX4_SIMULATOR": "sihsim"}
     if params is not None:
         scripts = write_px4_rc_params(params, workdir.parent / "px4_params")
         env["PATH"] = os.pathsep.join((str(scripts), os.environ.get("PATH", os.defpath)))
+        env.update({f"PX4_PARAM_{name}": value
+                    for name, value in expanded(parameter_file(params))})
     return [str(binary), "-d", "-w", str(workdir), str(etc)], env
 
 
@@ -289,7 +293,7 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
     from std_msgs.msg import String
 
     outcome = RunOutcome()
-    latest: dict[str, dict[str, str]] = {"vehicle": {}, "controller": {}, "vicon": {}}
+    latest: dict[str, dict[str, str]] = {"vehicle": {}, "controller": {}}
     init_rclpy_in(env)
     try:
         node = rclpy.create_node("adaptive_smc_sitl")
@@ -299,8 +303,6 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
                                  lambda m: latest.__setitem__("vehicle", _state_values(m)), 10)
         node.create_subscription(DiagnosticStatus, "controller/state",
                                  lambda m: latest.__setitem__("controller", _state_values(m)), 10)
-        node.create_subscription(DiagnosticStatus, "vicon/state",
-                                 lambda m: latest.__setitem__("vicon", _state_values(m)), 10)
         next_info = 0.0
         while time.monotonic() < deadline_s:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -315,16 +317,8 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
                 progress(controller.get("phase", "boot"), vehicle.get("engagement", "boot"))
             if fault is not None:
                 fault(vehicle, controller)
-            outcome.autopilot_params = {k: v for k, v in latest["vicon"].items()
-                                        if k.startswith("params_")}
-            if outcome.autopilot_params.get("params_mismatch") and not outcome.failure:
-                outcome.failure = ParameterCheck.problem(outcome.autopilot_params)
-                deadline_s = min(deadline_s, time.monotonic() + LINGER_S)
-                continue
             if outcome.landed and vehicle.get("armed") == "False":
                 outcome.disarmed = True
-                outcome.failure = outcome.failure or ParameterCheck.problem(
-                    outcome.autopilot_params)
                 return outcome
             if outcome.engagement in ("overridden", "link_lost", "timed_out", "disarmed") \
                     and not outcome.landed and not outcome.failure:
@@ -377,6 +371,14 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
     autopilot_params = merge_parameter_files(autopilot.autopilot_params_files(mocap),
                                              run_dir / "autopilot.params")
     argv, extra = autopilot.command(binary.resolve(), workdir, autopilot_params)
+    sitl, parameters = boot_with_parameters(
+        autopilot, lambda boot: _start(argv, dict(env, **extra), workdir,
+                                       logs / f"sitl{'' if boot == 1 else boot}.log"),
+        parameter_file(autopilot_params) if autopilot_params else {})
+    if parameters.get("failure"):
+        left = [] if stop_group(sitl, signal.SIGINT) else ["sitl"]
+        return RunOutcome(failure=parameters["failure"], left_running=left,
+                          autopilot_params=parameters)
     params = [arg for path in params_files(autopilot, case, mocap)
               for arg in ("--params-file", str(path))]
     position = controller == "autopilot"
@@ -384,7 +386,7 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
     recorded = {**SITL_TOPICS, **(MOCAP_TOPICS if on_mocap else {})}
     topics = "[" + ",".join(f"'{t}'" for t in recorded) + "]"
     types = "[" + ",".join(f"'{t}'" for t in recorded.values()) + "]"
-    processes = {"sitl": _start(argv, dict(env, **extra), workdir, logs / "sitl.log")}
+    processes = {"sitl": sitl}
     processes["recorder"] = _node("recorder", ["-p", f"output:={bag}", "-p", f"topics:={topics}",
                                                "-p", f"types:={types}",
                                                "-p", "best_effort_topics:=['vehicle/odom']"],
@@ -418,10 +420,49 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
             if name in processes and not stop_group(processes[name], signal.SIGINT):
                 left.append(name)
     outcome.left_running = left
+    outcome.autopilot_params = parameters
     if left and not outcome.failure:
         outcome.failure = f"still running after SIGKILL: {', '.join(left)}"
     outcome.bag = bag if (bag / "metadata.yaml").exists() else None
     return outcome
+
+
+def boot_with_parameters(autopilot: SitlAutopilot, start: Callable[[int], subprocess.Popen],
+                         expected: dict[str, str], timeout_s: float = PARAMS_TIMEOUT_S
+                         ) -> tuple[subprocess.Popen, dict[str, str]]:
+    """Boot the SITL (``start(1)``) and confirm ``expected`` from the vehicle over the bridge's
+    link before anything else connects (:mod:`.param_sync`); if a parameter had to be written,
+    stop it and boot again (``start(2)``, the same work directory keeps the written values),
+    then read everything back without writing. Returns the running SITL and the
+    ``params_*`` values for ``summary.json`` (``params_boots``, ``params_written``, and
+    ``failure`` when a parameter is not in effect on the boot that flies)."""
+    from pymavlink import mavutil
+
+    from .param_sync import GCS_COMPONENT, GCS_SYSTEM, ParameterLink, sync_parameters
+
+    def one_pass(write: bool):
+        conn = mavutil.mavlink_connection(autopilot.bridge_url, source_system=GCS_SYSTEM,
+                                          source_component=GCS_COMPONENT, retries=120)
+        try:
+            return sync_parameters(ParameterLink(conn, autopilot.name), expected,
+                                   time.monotonic() + timeout_s, write)
+        finally:
+            conn.close()
+
+    sitl = start(1)
+    if not expected:
+        return sitl, {"params_expected": "0", "params_boots": "1"}
+    report = one_pass(write=True)
+    written, boots = report.written, 1
+    if written and not report.problem():
+        stop_group(sitl, signal.SIGINT)
+        sitl, boots = start(2), 2
+        report = one_pass(write=False)
+    values = {**report.check.values(), "params_boots": str(boots),
+              "params_written": " ".join(written)}
+    if report.problem():
+        values["failure"] = report.problem()
+    return sitl, values
 
 
 def _domain_id(run_dir: Path) -> int:

@@ -18,8 +18,8 @@ publishes, ``rate_hz`` times a second (:mod:`.vicon` for the model):
   autopilot sends on this link, as key/values (flags, ``fusing_vision``, test ratios);
 * ``vicon/state`` (DiagnosticStatus, 2 Hz) — truth samples received (``truth``), published
   (``truth_published``), odometry published (``published``), samples withheld, whether a
-  dropout is on, and — with ``expect_params`` — the autopilot parameter check
-  (``params_expected``, ``params_confirmed``, ``params_mismatch``: :mod:`.autopilot_params`).
+  dropout is on. (The autopilot's parameters are confirmed before the flight, by
+  :mod:`.param_sync`, on every run.)
 
 The EKF origin a vehicle without GPS needs is the bridge's (``ekf_origin``: sent until the
 autopilot reports it, :mod:`adaptive_smc.mavlink.bridge.vehicle_commands`), not this process's.
@@ -32,9 +32,7 @@ Parameters: ``autopilot`` (``ardupilot`` / ``px4``), ``url``, ``rate_hz``, ``lat
 ``start.recorder_status`` (a recorder's ``recorder/matched_publishers``: the first capture
 waits until it reports ``odom`` and ``vicon/truth`` matched, so the bag loses none of them —
 :mod:`adaptive_smc.nodes.recorder_match`; at most ``start.timeout_s``, then it captures anyway
-with a warning; ``''`` = no recorder to wait for), ``expect_params`` (a ``NAME VALUE`` file
-of autopilot parameters the set-up needs — the shipped ``sitl_<autopilot>_mocap.*`` — read back
-by name once the truth flows, again every second until each one answered; ``''`` = none).
+with a warning; ``''`` = no recorder to wait for).
 """
 
 from __future__ import annotations
@@ -42,7 +40,6 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
-from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -50,11 +47,9 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from ..bag.topics import BODY_FRAME, WORLD_FRAME
-from ..mavlink.bridge.commands import param_name
 from ..nodes.conversions import time_msg
 from ..nodes.recorder_match import RecorderMatch
 from ..nodes.runner import run
-from .autopilot_params import ParameterCheck, decoded_value, parameter_file
 from .estimator_status import STATUS_MESSAGES, estimator_values
 from .ground_truth import (
     TRUTH_MESSAGES,
@@ -137,9 +132,6 @@ class ViconNode(Node):
         self._hold_until = time.monotonic() + float(
             self.declare_parameter("start.timeout_s", 30.0).value)
         self._held = self._recorder.enabled
-        expect = str(self.declare_parameter("expect_params", "").value)
-        self._params = ParameterCheck(parameter_file(Path(expect)) if expect else {})
-        self._logged_mismatch = ""
         self.create_timer(1.0 / self.model.rate_hz, self._capture)
         self.create_timer(0.5, self._publish_state)
         self._running = True
@@ -195,14 +187,10 @@ class ViconNode(Node):
             if time.monotonic() >= next_request:
                 conn.mav.heartbeat_send(6, 8, 0, 0, 0)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
                 self._request_streams(conn, heard, REQUEST_PERIOD_S)
-                if heard.get(truth_name):  # the autopilot is up: ask for what is unconfirmed
-                    for name in self._params.requests():
-                        conn.mav.param_request_read_send(1, 1, name.encode(), -1)
                 heard = {}
                 next_request = time.monotonic() + REQUEST_PERIOD_S
             try:
                 messages = self._pending(conn, [truth_name, status_name, "STATUSTEXT",
-                                                "PARAM_VALUE",
                                                 *UNWANTED.get(self.autopilot, ())])
             except OSError:
                 conn = self._connect()
@@ -218,8 +206,6 @@ class ViconNode(Node):
                 if kind == status_name:
                     self.counts["estimator"] += 1
                     self._estimator_pub.publish(status("estimator", estimator_values(msg)))
-                elif kind == "PARAM_VALUE":
-                    self._on_param(msg)
                 elif kind == "STATUSTEXT" and ("EKF" in msg.text
                                                or "vision" in msg.text.lower()):
                     self._estimator_pub.publish(status("estimator", {}, msg.text))
@@ -237,11 +223,6 @@ class ViconNode(Node):
         while (msg := conn.recv_match(type=types, blocking=False)) is not None:
             out.append(msg)
         return out
-
-    def _on_param(self, msg) -> None:
-        with self._lock:
-            self._params.answer(param_name(msg), decoded_value(
-                msg.param_value, msg.param_type, self.autopilot))
 
     def _on_truth(self, msg) -> None:
         t_s = self.get_clock().now().nanoseconds * 1e-9
@@ -304,13 +285,8 @@ class ViconNode(Node):
     def _publish_state(self) -> None:
         dropping = self.dropout.started_at_s is not None and \
             time.monotonic() < self.dropout.started_at_s + self.dropout.duration_s
-        with self._lock:
-            params = self._params.values() if self._params.expected else {}
-        if params.get("params_mismatch") and params["params_mismatch"] != self._logged_mismatch:
-            self._logged_mismatch = params["params_mismatch"]
-            self.get_logger().warning(ParameterCheck.problem(params))
         self._state_pub.publish(status("vicon", {**{k: str(v) for k, v in self.counts.items()},
-                                                 "dropout": str(dropping), **params}))
+                                                 "dropout": str(dropping)}))
 
     def close(self) -> None:
         """Stop the MAVLink thread."""
