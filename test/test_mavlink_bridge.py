@@ -625,3 +625,63 @@ def test_param_name_of_a_param_value_parsed_from_real_bytes(name):
     parsed.param_id = parsed.param_id.encode() if isinstance(parsed.param_id, str) else \
         parsed.param_id.decode()
     assert param_name(parsed) == name
+
+
+ARDUCOPTER_GUIDED = 4
+
+
+@pytest.mark.parametrize("pair", [{"config": {
+    "auto_engage": True, "auto_retry_s": 0.1, "controller_state_topic": "",
+    "setpoint": SetpointParams(mode="position", takeoff_height_m=1.0)},
+    "vehicle": {"autopilot": MAV_AUTOPILOT_ARDUPILOTMEGA}}], indirect=True)
+def test_ardupilot_position_mode_takes_off_with_nav_takeoff_before_any_target(pair):
+    """ArduCopter 4.7-dev SITL, ``--controller autopilot``: armed in GUIDED, position targets
+    sent, the vehicle stayed on the ground and disarmed 9 s later — GUIDED leaves the ground
+    only on MAV_CMD_NAV_TAKEOFF, and a position target during that take-off puts it back down.
+    The bridge now sends NAV_TAKEOFF after the hand-over (again after a refusal) and no target
+    until the vehicle is 90 % of the way up."""
+    bridge, vehicle = pair
+    vehicle.params["GUID_OPTIONS"] = 8.0
+    armed_in = _reactive(vehicle)
+    vehicle.command_results[22] = 1  # the first NAV_TAKEOFF TEMPORARILY_REJECTED
+    height = [0.0]
+    reached_at = [math.inf]
+
+    def fly() -> None:  # the vehicle's estimate: standing, then climbing once the take-off runs
+        while not stop.is_set():
+            vehicle.send("attitude", 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            vehicle.send("local_position_ned", 0, 0.0, 0.0, -height[0], 0.0, 0.0, 0.0)
+            takeoffs = [m for m in vehicle.messages("COMMAND_LONG") if m.command == 22]
+            if takeoffs:
+                vehicle.command_results[22] = 0
+            if len(takeoffs) >= 2:
+                height[0] = min(1.0, height[0] + 0.02)
+                if height[0] >= 0.85 and reached_at[0] == math.inf:
+                    reached_at[0] = time.monotonic()
+            time.sleep(0.02)
+
+    stop = threading.Event()
+    flier = threading.Thread(target=fly, daemon=True)
+    flier.start()
+    try:
+        _wait_state(bridge, "engaged", 15.0)
+        assert armed_in == [(ARDUCOPTER_GUIDED, 1)]
+        engaged_at = time.monotonic()
+        bridge.submit_position(1_000, (0.0, 0.0, 0.3), 0.0)  # the climb's reference
+        deadline = time.monotonic() + 10.0
+        while not (bridge.takeoff and bridge.takeoff.done) and time.monotonic() < deadline:
+            bridge.submit_position(2_000, (0.0, 0.0, 0.3), 0.0)
+            time.sleep(0.05)
+        assert bridge.takeoff is not None and bridge.takeoff.done, bridge.takeoff
+        assert bridge.takeoff.reason.startswith("take-off reached"), bridge.takeoff.reason
+        takeoffs = [m for m in vehicle.messages("COMMAND_LONG") if m.command == 22]
+        assert len(takeoffs) >= 2 and takeoffs[-1].param7 == pytest.approx(1.0)
+        during = [t for t, _ in vehicle.received["SET_POSITION_TARGET_LOCAL_NED"]
+                  if engaged_at + 0.1 < t < reached_at[0]]
+        assert during == [], "position targets during the GUIDED take-off"
+        n = len(vehicle.received["SET_POSITION_TARGET_LOCAL_NED"])
+        time.sleep(0.3)
+        assert len(vehicle.received["SET_POSITION_TARGET_LOCAL_NED"]) > n  # targets resume
+    finally:
+        stop.set()
+        flier.join(timeout=1.0)

@@ -63,6 +63,11 @@ BRIDGE_SPECS: dict[str, ParamSpec] = {
                                        choices=("stop", "hold"), read_only=True),
     "setpoint.idle_throttle": _range("throttle of the pre-command (idle) stream [0..1]", 0.0,
                                      1.0, read_only=True),
+    "setpoint.takeoff_height_m": _range("position mode on ArduPilot: MAV_CMD_NAV_TAKEOFF to this "
+                                        "height above the vehicle after the hand-over, position "
+                                        "targets withheld until it is up (GUIDED stays on the "
+                                        "ground otherwise); 0 = none [m]", 0.0, 100.0,
+                                        read_only=True),
     "thrust.hover_throttle": _range("throttle that hovers the vehicle [0..1); 0 = read from "
                                     "the vehicle (MPC_THR_HOVER, MOT_THST_HOVER)", 0.0, 0.99,
                                     **_RO),

@@ -18,7 +18,8 @@ mavlink_bridge:
       url: tcp:127.0.0.1:5760           # loopback only
       heartbeat_timeout_s: 2.5          # ArduCopter beats at 1 Hz
     autopilot: ardupilot
-    setpoint: {rate_hz: 100.0, mode: attitude, command_timeout_s: 0.3, stale_action: stop}
+    setpoint: {rate_hz: 100.0, mode: attitude, command_timeout_s: 0.3, stale_action: stop,
+               takeoff_height_m: 1.0}  # --controller autopilot: GUIDED's NAV_TAKEOFF height
     thrust:
       hover_throttle: 0.0               # 0 = read MOT_THST_HOVER from the vehicle at connect
       max_thrust_n: 0.0                 # 0 = through the hover point: hover_thrust_n / hover

@@ -56,7 +56,7 @@ import numpy as np
 from ...core.controllers.attitude_rate import AttitudeRateController, AttitudeRateParams
 from ...core.rotations import quat_to_euler_zyx
 from ...core.vehicle import VehicleParams
-from ..autopilot import AutopilotProfile, profile_named
+from ..autopilot import ARDUPILOT, AutopilotProfile, profile_named
 from ..frames import attitude_enu_flu_to_ned_frd
 from ..link import LinkCounters, MavlinkLink
 from ..thrust_model import ThrottleCounter, ThrustModel
@@ -65,6 +65,7 @@ from .clock_sync import StampCounters, VehicleClock
 from .commands import Transactions
 from .config import BridgeConfig
 from .engagement import Engagement, Request, VehicleView
+from .guided_takeoff import GuidedTakeoff
 from .mocap import MocapSample, odometry_fields, sample_is_finite, vision_position_fields
 from .position_target import PositionTarget, position_target
 from .setpoint import (
@@ -204,6 +205,7 @@ class MavlinkBridge:
         self.landed_state = "undefined"
         self._controller_ready = (False, -math.inf)
         self._last_position: PositionTarget | None = None
+        self.takeoff: GuidedTakeoff | None = None
         self._lock = threading.RLock()
         self._running = False
         self._threads: list[threading.Thread] = []
@@ -338,7 +340,13 @@ class MavlinkBridge:
     # --- setpoint stream ---------------------------------------------------------------------
 
     def _send_position(self, target: PositionTarget) -> None:
+        """Send one position target — none while an ArduCopter GUIDED take-off is under way
+        (:mod:`.guided_takeoff`)."""
         if self._target is None or not self.link.is_open or self._stopped_for_good():
+            return
+        odometry = self.telemetry.odometry
+        if self.takeoff is not None and self.takeoff.withholds_targets(
+                None if odometry is None else odometry.position_m[2], time.monotonic()):
             return
         try:
             msg = self.link.mav.set_position_target_local_ned_encode(
@@ -691,7 +699,30 @@ class MavlinkBridge:
             accepted, message = self._perform(request)
             machine.answered(request, accepted, message, time.monotonic())
         if machine.state != before:
+            if machine.engaged:
+                self._start_takeoff(time.monotonic())
             self._notify_engagement()
+        self._takeoff_tick(time.monotonic())
+
+    def _start_takeoff(self, now: float) -> None:
+        """At the hand-over in position mode on ArduPilot: the GUIDED take-off."""
+        height = self.config.setpoint.takeoff_height_m
+        odometry = self.telemetry.odometry
+        if (self.config.setpoint.mode != "position" or self._profile() is not ARDUPILOT
+                or height <= 0.0 or odometry is None):
+            return
+        self.takeoff = GuidedTakeoff(height, odometry.position_m[2], now)
+
+    def _takeoff_tick(self, now: float) -> None:
+        takeoff = self.takeoff
+        if takeoff is None or not takeoff.command_due(now):
+            return
+        accepted, message = self.commands.takeoff(takeoff.height_m)
+        takeoff.answered(accepted, message, time.monotonic())
+        if accepted:
+            self._problems.pop("takeoff", None)
+        else:
+            self._problems["takeoff"] = message
 
     def _perform(self, request: Request) -> tuple[bool, str]:
         if request.kind == "setup":

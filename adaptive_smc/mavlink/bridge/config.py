@@ -35,6 +35,7 @@ class SetpointParams:
     command_timeout_s: float = 0.2
     stale_action: str = "stop"
     idle_throttle: float = 0.0
+    takeoff_height_m: float = 1.0
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,7 @@ from .commands import (
     Transactions,
 )
 from .config import BridgeConfig
+from .guided_takeoff import MAV_CMD_NAV_TAKEOFF
 
 ORIGIN_RESEND_S = 1.0
 """The EKF origin is sent again this often until the vehicle reports GPS_GLOBAL_ORIGIN [s]."""
@@ -213,6 +214,12 @@ class VehicleCommands:
         return self._answer(self._command(MAV_CMD_DO_SET_MODE,
                                           profile.set_mode_params[profile.land_mode]),
                             f"set mode {profile.land_mode}")
+
+    def takeoff(self, height_m: float) -> tuple[bool, str]:
+        """MAV_CMD_NAV_TAKEOFF to ``height_m`` above home (param 7; ArduCopter GUIDED)."""
+        return self._answer(self._command(MAV_CMD_NAV_TAKEOFF,
+                                          (0.0, 0.0, 0.0, float("nan"), 0.0, 0.0, height_m)),
+                            f"take-off to {height_m:g} m")
 
     def offboard_mode(self) -> str | None:
         """The mode this bridge flies in: PX4 OFFBOARD; ArduPilot GUIDED_NOGPS for attitude
