@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 from pathlib import Path
 
 from hypothesis import settings
+from sitl_matrix import record, table
 
 # No per-example deadline: a property's first example may compile kernels (seconds, once per
 # source version: adaptive_smc.core.jit), and timing belongs in benchmarks/, not in tests.
@@ -73,12 +75,26 @@ def pytest_collection_modifyitems(config, items) -> None:
 
 
 _durations: dict[str, float] = {}
+_sitl_outcomes: dict[tuple[str, str], str] = {}
 
 
 def pytest_runtest_logreport(report) -> None:
-    """Sums each file's setup, call and teardown times (in the controlling process too)."""
+    """Sums each file's setup, call and teardown times (in the controlling process too), and
+    keeps the SITL tier's outcomes per release (:mod:`sitl_matrix`)."""
     name = Path(report.nodeid.split("::")[0]).name
     _durations[name] = _durations.get(name, 0.0) + report.duration
+    record(_sitl_outcomes, report.nodeid, report.when, report.outcome)
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    """The SITL tier's release × test table, when SITL tests ran."""
+    if not any(v != "skipped" for v in _sitl_outcomes.values()):
+        return
+    text = table(_sitl_outcomes)
+    terminalreporter.write_sep("=", "SITL release matrix")
+    terminalreporter.write_line(text)
+    if os.environ.get("SITL_MATRIX"):
+        Path(os.environ["SITL_MATRIX"]).write_text(text + "\n", encoding="utf-8")
 
 
 def pytest_sessionfinish(session) -> None:

@@ -2,7 +2,10 @@
 
 ``make sitl-test`` runs it; each test names the environment variable it needs
 (``ARDUPILOT_SITL`` = the ``arducopter`` binary, ``PX4_SITL`` = ``bin/px4`` of a SITL build)
-and is skipped, saying so, when it is unset. Building the binaries: docs/mavlink.md, "Real
+and is skipped, saying so, when it is unset. Each variable takes several binaries separated by
+``:`` (like ``PATH``) — one per autopilot release — and every test runs on each; the run ends
+with a table release × test (``conftest.py``, ``SITL_MATRIX=<file>`` also writes it as
+Markdown). Building the binaries: docs/mavlink.md, "Real
 SITL"; for the mocap tests ``PX4_SITL`` should be a ``px4_sitl_nolockstep`` build (in the
 lockstep build SIH's clock drifts against wall time and PX4's TIMESYNC filter resets; one run
 then lost mocap fusion for 2.2 s: docs/timesync.md). A flight takes 1–3 minutes of wall time
@@ -34,7 +37,13 @@ from adaptive_smc.analysis.analyze import read_records
 from adaptive_smc.analysis.sitl_metrics import phase_metrics, plan_from_files, truth_metrics
 from adaptive_smc.bag.reader import read_diagnostics
 from adaptive_smc.live.fly import free_loopback_port
-from adaptive_smc.live.sitl import AUTOPILOTS, check_binary, fly_sitl_once, params_files
+from adaptive_smc.live.sitl import (
+    AUTOPILOTS,
+    check_binary,
+    fly_sitl_once,
+    params_files,
+    release_label,
+)
 from adaptive_smc.resources import config_dir
 
 pytestmark = [pytest.mark.sitl, pytest.mark.ros, pytest.mark.mavlink, pytest.mark.slow]
@@ -63,15 +72,32 @@ GCS_URL = {"ardupilot": "tcp:127.0.0.1:5762", "px4": "udpin:127.0.0.1:14550"}
 """A second MAVLink port of each SITL (ArduCopter SERIAL1; PX4's GCS link)."""
 
 
-def _binary(autopilot: str) -> Path:
-    value = os.environ.get(ENV[autopilot])
-    if not value:
+def _releases() -> list:
+    """``(autopilot, binary)`` for every binary in ``ARDUPILOT_SITL`` / ``PX4_SITL`` (``:``-
+    separated), with the release as the test id; one ``(autopilot, None)`` where unset."""
+    params = []
+    for autopilot, variable in ENV.items():
+        binaries = [b for b in os.environ.get(variable, "").split(os.pathsep) if b]
+        if not binaries:
+            params.append(pytest.param(autopilot, None, id=f"{autopilot}-unset"))
+        for binary in binaries:
+            label = (release_label(autopilot, Path(binary)) if Path(binary).is_file()
+                     else binary)
+            params.append(pytest.param(autopilot, binary, id=label.replace(" ", "_")))
+    return params
+
+
+RELEASES = _releases()
+
+
+def _binary(autopilot: str, binary: str | None) -> Path:
+    if not binary:
         pytest.skip(f"{ENV[autopilot]} is not set: no {autopilot} SITL binary to fly "
                     "(docs/mavlink.md, 'Real SITL')")
-    problem = check_binary(autopilot, value)
+    problem = check_binary(autopilot, binary)
     if problem is not None:
         pytest.fail(f"{ENV[autopilot]}: {problem}")
-    return Path(value)
+    return Path(binary)
 
 
 @pytest.fixture
@@ -101,10 +127,10 @@ def _phases(bag: Path) -> list[str]:
     return phases
 
 
-@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
-def test_cold_boot_flight_engages_takes_off_tracks_lands_and_disarms(autopilot, tmp_path,
+@pytest.mark.parametrize("autopilot, binary", RELEASES)
+def test_cold_boot_flight_engages_takes_off_tracks_lands_and_disarms(autopilot, binary, tmp_path,
                                                                       short_case):
-    binary = _binary(autopilot)
+    binary = _binary(autopilot, binary)
     spec = AUTOPILOTS[autopilot]
     plan = plan_from_files([config_dir() / "mavlink" / spec.params_file, short_case])
     outcome = fly_sitl_once(spec, binary, tmp_path / "run", short_case, "asmc",
@@ -155,10 +181,10 @@ FAULT_AT_MISSION_S = 8.0
 """The faults strike this far into the hold, well after the take-off transient [s]."""
 
 
-def _fly_with_fault(autopilot: str, run_dir: Path, case: Path, inject):
+def _fly_with_fault(autopilot: str, binary: str | None, run_dir: Path, case: Path, inject):
     """Fly through a proxy; ``inject(proxy)`` once, ``FAULT_AT_MISSION_S`` into the mission.
     Returns (outcome, proxy, monotonic time of the injection or None, link state 2.5 s after)."""
-    binary = _binary(autopilot)
+    binary = _binary(autopilot, binary)
     proxy, url = _proxy(autopilot)
     seen: dict[str, object] = {}
 
@@ -177,14 +203,15 @@ def _fly_with_fault(autopilot: str, run_dir: Path, case: Path, inject):
     return outcome, proxy, seen.get("at"), seen.get("link_after")
 
 
-@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
-def test_pilot_mode_change_mid_flight_stops_control_and_is_never_retaken(autopilot, tmp_path,
-                                                                         short_case):
+@pytest.mark.parametrize("autopilot, binary", RELEASES)
+def test_pilot_mode_change_mid_flight_stops_control_and_is_never_retaken(autopilot, binary,
+                                                                         tmp_path, short_case):
     def pilot(_proxy: MavlinkProxy) -> None:
         conn = _gcs(autopilot)
         _set_pilot_mode(conn, autopilot)
         conn.close()
-    outcome, proxy, at, _ = _fly_with_fault(autopilot, tmp_path / "run", short_case, pilot)
+    outcome, proxy, at, _ = _fly_with_fault(autopilot, binary, tmp_path / "run", short_case,
+                                            pilot)
     assert at is not None, outcome.failure
     assert outcome.engaged and outcome.engagement == "overridden", outcome.failure
     assert proxy.commands_from_bridge(400, at) == []  # no ARM after the override
@@ -195,11 +222,11 @@ def test_pilot_mode_change_mid_flight_stops_control_and_is_never_retaken(autopil
     assert outcome.left_running == []
 
 
-@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
-def test_link_cut_for_two_seconds_failsafe_reconnect_no_re_engagement(autopilot, tmp_path,
-                                                                       short_case):
-    outcome, proxy, at, link_after = _fly_with_fault(autopilot, tmp_path / "run", short_case,
-                                                     lambda proxy: proxy.cut(2.0))
+@pytest.mark.parametrize("autopilot, binary", RELEASES)
+def test_link_cut_for_two_seconds_failsafe_reconnect_no_re_engagement(autopilot, binary,
+                                                                       tmp_path, short_case):
+    outcome, proxy, at, link_after = _fly_with_fault(autopilot, binary, tmp_path / "run",
+                                                     short_case, lambda proxy: proxy.cut(2.0))
     assert at is not None, outcome.failure
     assert outcome.engaged
     assert outcome.engagement in ("link_lost", "overridden"), outcome.failure
@@ -222,9 +249,10 @@ DROPOUT_AT_MISSION_S = 8.0
 """The mocap dropouts start this far into the mission (the hold) [s]."""
 
 
-def _fly_on_mocap(autopilot: str, run_dir: Path, case: Path, dropout_s: float = 0.0):
+def _fly_on_mocap(autopilot: str, binary: str | None, run_dir: Path, case: Path,
+                  dropout_s: float = 0.0):
     """One ``--mocap truth`` run; a dropout of ``dropout_s`` from ``DROPOUT_AT_MISSION_S``."""
-    binary = _binary(autopilot)
+    binary = _binary(autopilot, binary)
     spec = AUTOPILOTS[autopilot]
     plan = plan_from_files(params_files(spec, case, "truth"))
     vicon = ["-p", f"dropout.after_mission_s:={DROPOUT_AT_MISSION_S}",
@@ -270,10 +298,10 @@ def _dropout_window_ns(bag: Path) -> tuple[int, int]:
     return int(odom_ns[k]), int(odom_ns[k + 1])
 
 
-@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+@pytest.mark.parametrize("autopilot, binary", RELEASES)
 def test_on_mocap_gps_off_the_ekf_fuses_the_vicon_and_the_vehicle_tracks_the_truth(
-        autopilot, tmp_path, short_case):
-    outcome, plan = _fly_on_mocap(autopilot, tmp_path / "run", short_case)
+        autopilot, binary, tmp_path, short_case):
+    outcome, plan = _fly_on_mocap(autopilot, binary, tmp_path / "run", short_case)
     assert not outcome.failure, outcome.failure
     assert outcome.engaged and outcome.landed and outcome.disarmed
     assert outcome.left_running == []
@@ -293,10 +321,10 @@ def test_on_mocap_gps_off_the_ekf_fuses_the_vicon_and_the_vehicle_tracks_the_tru
     assert truth["takeoff_max_error_m"] <= 0.15, truth
 
 
-@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
-def test_half_second_mocap_dropout_the_ekf_predicts_then_fuses_again(autopilot, tmp_path,
+@pytest.mark.parametrize("autopilot, binary", RELEASES)
+def test_half_second_mocap_dropout_the_ekf_predicts_then_fuses_again(autopilot, binary, tmp_path,
                                                                      short_case):
-    outcome, _ = _fly_on_mocap(autopilot, tmp_path / "run", short_case, dropout_s=0.5)
+    outcome, _ = _fly_on_mocap(autopilot, binary, tmp_path / "run", short_case, dropout_s=0.5)
     assert not outcome.failure, outcome.failure
     assert outcome.engaged and outcome.landed and outcome.disarmed
     assert outcome.left_running == []
@@ -323,14 +351,14 @@ def _controller_failsafe_ns(bag: Path) -> list[int]:
             if "controller" in name and values.get("failsafe") == "True"]
 
 
-@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+@pytest.mark.parametrize("autopilot, binary", RELEASES)
 def test_two_second_mocap_dropout_the_controller_failsafe_bridges_it_then_the_flight_goes_on(
-        autopilot, tmp_path, short_case):
+        autopilot, binary, tmp_path, short_case):
     """Seen on SITL: neither autopilot acts (ArduCopter's EKF3 keeps its flags, no mode change
     in GUIDED_NOGPS; PX4's EKF2 drops its vertical-position flag, OFFBOARD with attitude
     setpoints needs none); the controller's own failsafe (level, slow descent, from
     ``odom_timeout_s`` = 0.5 s) holds the vehicle until the mocap is back."""
-    outcome, _ = _fly_on_mocap(autopilot, tmp_path / "run", short_case, dropout_s=2.0)
+    outcome, _ = _fly_on_mocap(autopilot, binary, tmp_path / "run", short_case, dropout_s=2.0)
     assert not outcome.failure, outcome.failure
     assert outcome.engaged and outcome.landed and outcome.disarmed
     assert outcome.left_running == []

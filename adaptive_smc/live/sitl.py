@@ -197,6 +197,31 @@ AUTOPILOTS: dict[str, SitlAutopilot] = {
 }
 
 
+def release_label(autopilot: str, binary: Path) -> str:
+    """What release a SITL binary is, read from its tree: ArduPilot's ``THISFIRMWARE``
+    (``ArduCopter/version.h``: ``ArduCopter V4.7.0-dev``); PX4's source directory, build
+    target and the commit compiled in (``build_git_version.h``: a mirror without tags reports
+    v0.0.0 as its version, so the commit is what identifies it)."""
+    resolved = Path(binary).resolve()
+    if autopilot == "ardupilot":
+        defaults = ardupilot_defaults(resolved)
+        if defaults is not None:
+            version = defaults.parents[3] / "ArduCopter" / "version.h"
+            for line in version.read_text(errors="replace").splitlines() if version.is_file() \
+                    else []:
+                if line.startswith("#define THISFIRMWARE"):
+                    return line.split('"')[1]
+        return f"ArduCopter ({resolved})"
+    build = resolved.parent.parent
+    header = next(build.glob("src/lib/version/build_git_version.h"), None)
+    commit = ""
+    if header is not None:
+        for line in header.read_text(errors="replace").splitlines():
+            if line.startswith("#define PX4_GIT_VERSION_STR"):
+                commit = " " + line.split('"')[1][:10]
+    return f"PX4 {build.parent.parent.name} {build.name}{commit}"
+
+
 def check_binary(autopilot: str, binary: str | os.PathLike[str]) -> str | None:
     """Why ``binary`` cannot be used for ``autopilot`` (one line), or None."""
     path = Path(binary)
@@ -525,7 +550,8 @@ def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, 
 
         plot_all(records, summary, out)
     summary["sitl"] = {"autopilot": autopilot, "controller": controller, "mocap": mocap,
-                       "binary": str(binary), "runs": entries, "all": across_runs(entries),
+                       "binary": str(binary), "release": release_label(autopilot, binary),
+                       "runs": entries, "all": across_runs(entries),
                        "plan": {"spool_s": plan.spool_s, "climb_s": plan.climb_s,
                                 "mission_s": plan.mission_s,
                                 "phases": plan.phases}}
