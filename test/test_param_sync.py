@@ -161,3 +161,22 @@ def test_no_parameters_means_one_boot_and_nothing_asked():
     booted = []
     _, values = boot_with_parameters(AUTOPILOTS["ardupilot"], booted.append, {})
     assert booted == [1] and values == {"params_expected": "0", "params_boots": "1"}
+
+
+def test_a_timed_out_run_says_whether_the_autopilot_ever_had_a_position(tmp_path):
+    """PX4 main's nolockstep build can take minutes after boot for EKF2's first position; the
+    run must end on its timeout saying what it waited for, not hang or blame the controller."""
+    pytest.importorskip("rclpy")
+    from ros_harness import private_domain_id
+
+    from adaptive_smc.live.fly import ros_environment
+    from adaptive_smc.live.sitl import _watch, estimate_heard
+
+    env = ros_environment(dict(os.environ, ROS_DOMAIN_ID=str(private_domain_id(5))))
+    outcome = _watch(env, {}, time.monotonic() + 1.5, "{}", tmp_path)
+    assert outcome.failure.startswith("timed out after 2 s in phase 'no controller state'") \
+        or outcome.failure.startswith("timed out after 1 s in phase 'no controller state'")
+    assert outcome.failure.endswith("no vehicle/odom from the autopilot at all: its estimator "
+                                    "never had a position")
+    assert estimate_heard(120, 10.0, 12.5) == ("vehicle/odom: 120 messages, the last 2.5 s "
+                                               "before the timeout")

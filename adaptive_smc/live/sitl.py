@@ -314,14 +314,24 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
     ``fault(vehicle_state, controller_state)`` is called on every tick (fault injection)."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticStatus
-    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
     from std_msgs.msg import String
 
     outcome = RunOutcome()
     latest: dict[str, dict[str, str]] = {"vehicle": {}, "controller": {}}
+    heard = {"vehicle/odom": [0, None]}  # messages, monotonic time of the last
+    started = time.monotonic()
+
+    def on_estimate(_msg) -> None:
+        heard["vehicle/odom"][0] += 1
+        heard["vehicle/odom"][1] = time.monotonic()
+
     init_rclpy_in(env)
     try:
         node = rclpy.create_node("adaptive_smc_sitl")
+        node.create_subscription(Odometry, "vehicle/odom", on_estimate,
+                                 qos_profile_sensor_data)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         info_pub = node.create_publisher(String, INFO_TOPIC, latched)
         node.create_subscription(DiagnosticStatus, "vehicle/state",
@@ -358,12 +368,22 @@ def _watch(env: dict[str, str], processes: dict[str, subprocess.Popen], deadline
                 return outcome
         if not outcome.failure:
             phase = latest["controller"].get("phase", "no controller state")
-            outcome.failure = (f"timed out in phase {phase!r}, engagement "
-                               f"{outcome.engagement!r} "
-                               f"({latest['vehicle'].get('engagement_reason', 'no state')})")
+            outcome.failure = (f"timed out after {time.monotonic() - started:.0f} s in phase "
+                               f"{phase!r}, engagement {outcome.engagement!r} "
+                               f"({latest['vehicle'].get('engagement_reason', 'no state')}); "
+                               + estimate_heard(*heard["vehicle/odom"], time.monotonic()))
         return outcome
     finally:
         rclpy.shutdown()
+
+
+def estimate_heard(count: int, last_s: float | None, now_s: float) -> str:
+    """What a timed-out run heard of the autopilot's estimate (``vehicle/odom``): an EKF that
+    never produced a position (PX4 main's nolockstep build can take minutes after boot) reads
+    differently from one that stopped."""
+    if not count:
+        return "no vehicle/odom from the autopilot at all: its estimator never had a position"
+    return f"vehicle/odom: {count} messages, the last {now_s - last_s:.1f} s before the timeout"
 
 
 def params_files(autopilot: SitlAutopilot, case: Path | None, mocap: str = "off") -> list[Path]:
