@@ -375,3 +375,40 @@ def test_two_second_mocap_dropout_the_controller_failsafe_bridges_it_then_the_fl
     fused_after = [v["fusing_vision"] == "True" for t, v in reports
                    if "fusing_vision" in v and end + 2e9 < t < end + 10e9]
     assert fused_after and all(fused_after), reports[-5:]
+
+
+# --- parameters a start-up hook missed: written over MAVLink, confirmed after a second boot --
+
+
+@pytest.mark.parametrize("autopilot, binary", RELEASES)
+def test_parameters_no_hook_delivered_are_written_and_confirmed_after_a_second_boot(
+        autopilot, binary, tmp_path):
+    """The release-independent path on the real firmware: the SITL boots with *no* start-up
+    hook carrying our mocap parameters (as PX4 v1.15.4 ignored PX4_PARAM_<NAME>, PX4 main
+    px4-rc.params); they are read back, written with PARAM_SET, stored, the SITL boots again in
+    the same work directory and every one is confirmed from the vehicle."""
+    import signal as signals
+
+    from adaptive_smc.live.autopilot_params import merge_parameter_files, parameter_file
+    from adaptive_smc.live.fly import start_logged
+    from adaptive_smc.live.sitl import boot_with_parameters, stop_group
+
+    binary = _binary(autopilot, binary)
+    spec = AUTOPILOTS[autopilot]
+    merged = merge_parameter_files(spec.autopilot_params_files("truth"), tmp_path / "all.params")
+    expected = parameter_file(merged)
+    workdir = tmp_path / "sitl"
+    workdir.mkdir()
+    argv, extra = spec.command(binary.resolve(), workdir, None)  # no hook gets our parameters
+    env = dict(os.environ, **extra)
+    sitl, values = boot_with_parameters(
+        spec, lambda boot: start_logged(argv, env, tmp_path / f"sitl{boot}.log", workdir,
+                                        new_session=True), expected)
+    try:
+        print(f"{autopilot}: {values}")
+        assert "failure" not in values, values
+        assert values["params_boots"] == "2", values
+        assert values["params_written"], values
+        assert values["params_confirmed"] == values["params_expected"] == str(len(expected))
+    finally:
+        assert stop_group(sitl, signals.SIGINT)
