@@ -47,6 +47,7 @@ Services (std_srvs/Trigger): ``~/reset_adaptation``, ``~/save_weights`` and
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 from pathlib import Path
@@ -71,6 +72,7 @@ from ..core.controllers.weights_file import load_weights, save_weights
 from ..core.flight_plan import FlightPlan, FlightPlanParams, OdometrySettling, PlanStatus
 from ..core.rotations import euler_from_quaternion, quaternion_from_euler
 from ..core.vehicle import GRAVITY_MPS2
+from ..core.velocity_bias import VelocityBiasObserver
 from ..params.nodes import CONTROLLER_SCHEMA, ControllerNodeParams
 from ..params.schema import ParameterError, ParamSpec
 from .conversions import (
@@ -103,6 +105,11 @@ EXTRA = {
                                              low=0.0, high=1.0)),
     "failsafe.ramp_s": (2.0, ParamSpec("failsafe thrust ramp time [s]", low=0.0, high=60.0,
                                        low_exclusive=True)),
+    "odometry.velocity_bias_time_constant_s": (0.0, ParamSpec(
+        "take the odometry velocity's slow part (below 1/τ) from its position: removes an "
+        "estimate's velocity bias, which the sliding surface would balance with a steady "
+        "position error (core/velocity_bias.py; autopilot estimates on GPS); 0 = velocity as "
+        "received [s]", low=0.0, high=600.0)),
     "weights_file": ("", ParamSpec("learned weights (.npz) for save/load; '' = none")),
     "engage.vehicle_state_topic": ("", ParamSpec(
         "'' = control from the first odometry; a topic (the mavlink_bridge's vehicle/state): "
@@ -156,6 +163,8 @@ class ControllerNode(Node):
         extra = {name: declare(self, name, default, spec)
                  for name, (default, spec) in EXTRA.items()}
         self._timeout_ns = int(extra["odom_timeout_s"] * 1e9)
+        tau = float(extra["odometry.velocity_bias_time_constant_s"])
+        self._velocity_bias = VelocityBiasObserver(tau) if tau > 0.0 else None
         self._drop = float(extra["failsafe.thrust_drop"])
         self._ramp_s = float(extra["failsafe.ramp_s"])
         self._weights_file = str(extra["weights_file"])
@@ -331,6 +340,9 @@ class ControllerNode(Node):
                 self.get_logger().info("fresh odometry: leaving failsafe")
                 self._failsafe_since_ns = None
             state = state_from_odometry(numbers)
+            if self._velocity_bias is not None:
+                state = dataclasses.replace(state, velocity_mps=self._velocity_bias.update(
+                    stamp * 1e-9, state.position_m, state.velocity_mps))
             yaw = euler_from_quaternion(*numbers[3:7])[2]
             self._last_pose = (state.position_m[0].copy(), yaw)
             if self._settle_on_odom:

@@ -9,6 +9,8 @@ mavlink_bridge:
     ekf_origin: {enabled: true, latitude_deg: 47.3977, longitude_deg: 8.5456, altitude_m: 488.0}
 controller:
   ros__parameters:
+    odometry:
+      velocity_bias_time_constant_s: 0.0  # the Vicon's velocity is consistent with its pose
     odom_timeout_s: 0.5                 # Vicon at 100 Hz; a longer gap is the node's failsafe
     engage:
       # the take-off waits until the autopilot's own estimate (vehicle/odom) has settled, i.e.

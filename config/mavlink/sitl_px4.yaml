@@ -32,6 +32,12 @@ controller:
     formulation: cascaded               # the attitude reference is what goes over MAVLink
     adaptive: true
     odom_timeout_s: 0.5                 # the estimate arrives at 50 Hz, not Vicon's 100
+    odometry:
+      # the autopilot's estimate reports a velocity whose mean is not its position's
+      # derivative (SITL holds: PX4 v1.15.4 3 / 4 / -6 mm/s; ArduCopter 4.7-dev ~16 mm/s);
+      # the sliding surface then holds a steady position error (ArduCopter: 11 mm per axis).
+      # Its slow part is taken from the position (adaptive_smc/core/velocity_bias.py)
+      velocity_bias_time_constant_s: 2.0
     engage:
       vehicle_state_topic: vehicle/state
       settle_s: 3.0                     # ready only once the estimate stays within 0.4 m for 3 s:

@@ -11,6 +11,8 @@ mavlink_bridge:
     mocap: {enabled: true, message: odometry, frame: local_ned, rate_hz: 100.0}
 controller:
   ros__parameters:
+    odometry:
+      velocity_bias_time_constant_s: 0.0  # the Vicon's velocity is consistent with its pose
     odom_timeout_s: 0.5                 # Vicon at 100 Hz; a longer gap is the node's failsafe
     engage:
       # the take-off waits until the autopilot's own estimate (vehicle/odom) has settled, i.e.
