@@ -72,6 +72,19 @@ def test_a_gap_restarts_the_differencing_and_keeps_the_bias():
     np.testing.assert_array_equal(observer.bias_mps, held)
 
 
+def test_a_position_reset_is_no_velocity():
+    """PX4 SIH on GPS: EKF2's first fix moved the estimate 40 m in one 20-ms sample."""
+    observer = VelocityBiasObserver(2.0)
+    for k in range(500):
+        observer.update(0.02 * k, np.zeros((1, 3)), np.full((1, 3), 0.003))
+    held = observer.bias_mps.copy()
+    observer.update(10.0, np.array([[-40.0, -20.0, 0.1]]), np.full((1, 3), 0.003))
+    np.testing.assert_array_equal(observer.bias_mps, held)
+    assert observer.resets == 1
+    observer.update(10.02, np.array([[-40.0, -20.0, 0.1]]), np.full((1, 3), 0.003))
+    assert np.abs(observer.bias_mps - held).max() < 1e-4  # differencing from the new position
+
+
 def test_the_time_constant_must_be_positive():
     with pytest.raises(ValueError, match="time_constant_s"):
         VelocityBiasObserver(0.0)

@@ -22,7 +22,10 @@ so above 1/τ the reported velocity passes unchanged (its low noise and lag are 
 it the velocity integrates to the position. For a consistent velocity (the plant's Vicon,
 motion capture) b̂ is zero-mean noise: τ 2 s and 100 Hz Vicon noise of 0.5 mm leave it within
 ≈ 1 mm/s. A gap longer than ``max_gap_s`` (odometry outage, restarted clock) restarts the
-differencing but keeps b̂ (a bias changes slowly). Pure NumPy, batched (B, 3), world ENU.
+differencing but keeps b̂ (a bias changes slowly), and so does a step whose Δp/Δt disagrees
+with the velocity by more than ``max_disagreement_mps``: an estimator's position reset (PX4
+SIH on GPS: 40 m in one sample when EKF2 took its first fix), not motion — one such sample
+would otherwise put b̂ tens of m/s off for seconds. Pure NumPy, batched (B, 3), world ENU.
 """
 
 from __future__ import annotations
@@ -36,13 +39,19 @@ class VelocityBiasObserver:
     Args:
         time_constant_s: τ [s] (> 0).
         max_gap_s: samples further apart restart the differencing [s].
+        max_disagreement_mps: a step with |v − Δp/Δt| above this on any axis is a position
+            reset and restarts the differencing [m/s].
     """
 
-    def __init__(self, time_constant_s: float, max_gap_s: float = 0.5) -> None:
+    def __init__(self, time_constant_s: float, max_gap_s: float = 0.5,
+                 max_disagreement_mps: float = 1.0) -> None:
         if not time_constant_s > 0.0:
             raise ValueError(f"time_constant_s: {time_constant_s}; must be > 0 [s]")
         self.time_constant_s = float(time_constant_s)
         self.max_gap_s = float(max_gap_s)
+        self.max_disagreement_mps = float(max_disagreement_mps)
+        self.resets = 0
+        """Steps taken as position resets (their differencing skipped)."""
         self.bias_mps: np.ndarray | None = None
         self._last: tuple[float, np.ndarray] | None = None
 
@@ -61,6 +70,10 @@ class VelocityBiasObserver:
         last, self._last = self._last, (t_s, position.copy())
         if last is not None and 0.0 < t_s - last[0] <= self.max_gap_s:
             dt = t_s - last[0]
-            gain = min(1.0, dt / self.time_constant_s)
-            self.bias_mps += gain * ((velocity - (position - last[1]) / dt) - self.bias_mps)
+            disagreement = velocity - (position - last[1]) / dt
+            if np.abs(disagreement).max() > self.max_disagreement_mps:
+                self.resets += 1
+            else:
+                self.bias_mps += min(1.0, dt / self.time_constant_s) * (disagreement
+                                                                          - self.bias_mps)
         return velocity - self.bias_mps
