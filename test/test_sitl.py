@@ -56,10 +56,12 @@ SHORT_PLAN = """controller:
       hold_dip: {hold_s: 30.0, transition_s: 4.0, dip_s: 15.0}
 """
 """A shorter session than the default 144 s: take-off, 30 s hold, one dip, landing."""
-HOLD_LIMIT_M = {"ardupilot": 0.015, "px4": 0.2}
-"""Mean |e| per axis in the GPS hold. ArduCopter: the issue's 1.5 cm. PX4 SIH: its GPS-based
-estimate wanders (10 runs: hold x 123–181 mm, docs/mavlink.md, where PX4's own position
-controller is compared); here a bound that a diverging or limit-cycling hover fails."""
+HOLD_LIMIT_M = {"ardupilot": 0.003, "px4": 0.2}
+"""Mean |e| per axis in the GPS hold, against the autopilot's estimate. ArduCopter: the
+every-release issue's 3 mm (no steady offset: 11 mm before the velocity-bias observer,
+1.0-1.1 mm with it on 4.7-dev). PX4 SIH: its GPS-based estimate wanders (10 runs: hold x
+123-181 mm, docs/mavlink.md, where PX4's own position controller is compared); here a bound
+that a diverging or limit-cycling hover fails."""
 TAKEOFF_LIMIT_M = {"ardupilot": 0.15, "px4": 0.65}
 """Largest ‖e‖ in the take-off. ArduCopter: the issue's 0.15 m. PX4 SIH on GPS misses it
 (10 runs: worst 0.60 m, median 0.30 m against its jumping GPS estimate; 0.047 m on motion
@@ -146,6 +148,26 @@ def test_cold_boot_flight_engages_takes_off_tracks_lands_and_disarms(autopilot, 
     assert metrics["takeoff_max_error_m"] <= TAKEOFF_LIMIT_M[autopilot], metrics
     hold = metrics["hold_mean_error_m"]
     assert max(hold.values()) <= HOLD_LIMIT_M[autopilot], hold
+
+
+@pytest.mark.parametrize("autopilot, binary", RELEASES)
+def test_the_autopilots_own_position_controller_flies_the_same_plan(autopilot, binary,
+                                                                     tmp_path, short_case):
+    """``--controller autopilot``, the baseline: ArduCopter 4.7-dev never left the ground on
+    GUIDED position targets alone (disarmed 9 s after arming); with the bridge's NAV_TAKEOFF
+    it takes off, holds, dips, lands and disarms like the ASMC run."""
+    binary = _binary(autopilot, binary)
+    spec = AUTOPILOTS[autopilot]
+    plan = plan_from_files([config_dir() / "mavlink" / spec.params_file, short_case])
+    outcome = fly_sitl_once(spec, binary, tmp_path / "run", short_case, "autopilot",
+                            plan.takeoff_s + plan.mission_s)
+    assert not outcome.failure, outcome.failure
+    assert outcome.engaged and outcome.landed and outcome.disarmed
+    assert outcome.left_running == []
+    assert _bag_topics(outcome.bag)["/cmd/position"] > 0
+    metrics = phase_metrics(read_records([outcome.bag], workers=1)[0], plan)
+    print(f"{autopilot} own position controller: {json.dumps(metrics)}")
+    assert max(metrics["hold_mean_error_m"].values()) <= 0.25, metrics  # it flew the hold
 
 
 def _proxy(autopilot: str) -> tuple[MavlinkProxy, str]:
@@ -243,8 +265,11 @@ def test_link_cut_for_two_seconds_failsafe_reconnect_no_re_engagement(autopilot,
 
 MOCAP_ESTIMATE_LIMIT_M = 0.02
 """Mean |p̂ − p| per axis of the autopilot's estimate against the truth (issue 13)."""
-MOCAP_HOLD_LIMIT_M = 0.015
-"""Mean |e| per axis in the hold against the truth (issue 13)."""
+MOCAP_HOLD_LIMIT_M = {"ardupilot": 0.0015, "px4": 0.01}
+"""Mean |e| per axis in the hold against the truth (the every-release issue: ArduCopter
+1.5 mm, PX4 1 cm)."""
+MOCAP_TAKEOFF_LIMIT_M = 0.15
+"""Largest ‖e‖ against the truth in the take-off, on motion capture."""
 DROPOUT_AT_MISSION_S = 8.0
 """The mocap dropouts start this far into the mission (the hold) [s]."""
 
@@ -317,8 +342,8 @@ def test_on_mocap_gps_off_the_ekf_fuses_the_vicon_and_the_vehicle_tracks_the_tru
     for key in ("pos_horiz_ratio", "pos_vert_ratio"):
         assert estimator[key]["mean"] < 0.5, estimator  # innovations accepted (ratio < 1)
     assert max(truth["estimate_mean_error_m"].values()) <= MOCAP_ESTIMATE_LIMIT_M, truth
-    assert max(truth["hold_mean_error_m"].values()) <= MOCAP_HOLD_LIMIT_M, truth
-    assert truth["takeoff_max_error_m"] <= 0.15, truth
+    assert max(truth["hold_mean_error_m"].values()) <= MOCAP_HOLD_LIMIT_M[autopilot], truth
+    assert truth["takeoff_max_error_m"] <= MOCAP_TAKEOFF_LIMIT_M, truth
 
 
 @pytest.mark.parametrize("autopilot, binary", RELEASES)
