@@ -363,3 +363,24 @@ def test_a_noise_stream_refuses_to_hand_out_more_than_its_chunk_holds() -> None:
     assert stream.available() == 8  # refilled
     with pytest.raises(ValueError, match="count 9 outside 1…8"):
         stream.consume(9)
+
+
+def test_a_vehicle_standing_on_its_gear_does_not_slide_under_ground_turbulence() -> None:
+    """The firmware-physics server found it: standing (motors off) with turbulence on, the
+    vehicle crept ≈ 0.2 mm/s sideways — each step's horizontal force moved it before the
+    contact zeroed its velocity — 9 mm over a SITL boot on the ground."""
+    from adaptive_smc.core.plant.ground_contact import GroundContactParams
+
+    gear = GroundContactParams(enabled=True)
+    params = PlantParams(ground_contact=gear, initial_position_m=(0.0, 0.0, gear.gear_height_m),
+                         turbulence=TurbulenceParams(enabled=True), physics_rate_hz=1200.0)
+    plant = BatchPlant([params], [4])
+    plant.state[:, ROTOR] = 0.0
+    plant.set_rotor_command(np.zeros((1, 4)))
+    plant.standing[:] = True
+    plant.refresh_environment()
+    start = plant.state[0, :3].copy()
+    plant.step(6000)  # 5 s
+    assert plant.standing[0] and not plant.crashed[0]
+    np.testing.assert_array_equal(plant.state[0, :2], start[:2])
+    assert plant.state[0, 2] == pytest.approx(gear.gear_height_m)

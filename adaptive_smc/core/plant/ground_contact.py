@@ -13,7 +13,10 @@ velocity is stopped and the height clamped to the ground level):
   than ``max_touchdown_tilt_rad``, is a **hard landing** — a crash, like a rotor striking the
   ground;
 * otherwise the vehicle stands: height clamped to the gear, linear and angular velocity zero,
-  attitude levelled keeping its heading. It lifts off as soon as the thrust (ground effect
+  attitude levelled keeping its heading; a step that begins and ends standing keeps its
+  horizontal position (the sticking friction: a horizontal force within the step — turbulence
+  near the ground — moved it ≈ 0.2 mm/s otherwise, 9 mm over a SITL boot on the ground;
+  :func:`.simulator.step_flights` holds it). It lifts off as soon as the thrust (ground effect
   included) exceeds its weight, since then the next integration step carries it above the gear.
 
 The two limits are **assumed**: 1.5 m/s is about twice PX4's default landing descent speed

@@ -319,11 +319,14 @@ def step_flights(n_steps: int, dt_s: float, ground_model: int, state: np.ndarray
             crashed = status[i, 0]
             contact = AIRBORNE
             if not crashed:
+                stood, x0, y0 = status[i, 1], y[0], y[1]
                 rk4_step(y, dt_s, rotor_cmd_n[i], h[H_GAIN:H_GAIN + 4],
                          h[H_EXTERNAL:H_EXTERNAL + 6], vehicle[i], work)
                 if e[E_GEAR_ON] != 0.0:
                     contact = resolve_ground_contact(y, e[E_GROUND_HEIGHT], e[E_GEAR_HEIGHT],
                                                      e[E_TOUCHDOWN_SPEED], e[E_TOUCHDOWN_TILT])
+                    if stood and contact == STANDING:  # sticking friction: it does not slide
+                        y[0], y[1] = x0, y0
             status[i, 1] = contact == STANDING
             for j in range(OU_GUSTS - OU_TURBULENCE):
                 random[i, OU_TURBULENCE + j] = ornstein_uhlenbeck_step(
