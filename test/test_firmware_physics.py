@@ -11,6 +11,7 @@ its rotor order, and the IMU's physics.
 from __future__ import annotations
 
 import gzip
+import itertools
 import json
 import math
 import re
@@ -201,7 +202,7 @@ def test_the_server_steps_once_per_frame_and_answers_each_from_the_ground():
     finally:
         server.close()
     counts = [parse_servo_packet(p).frame_count for p in PACKETS[:200]]
-    repeated = sum(1 for a, b in zip(counts, counts[1:]) if a == b)  # the firmware re-sent
+    repeated = sum(1 for a, b in itertools.pairwise(counts) if a == b)  # the firmware re-sent
     assert repeated >= 1  # the recording starts with frame 0 sent more than once
     times = [r["timestamp"] for r in replies[:200]]
     steps = np.diff(times)
