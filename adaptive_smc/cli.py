@@ -193,13 +193,17 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     """Boot a real autopilot's SITL, fly the plan with the ASMC (or the autopilot's own
     position controller), land, disarm, analyse; ``--runs`` times from a cold boot."""
     from .analysis.sitl_metrics import axes_mm
-    from .live.sitl import check_binary, run_sitl
+    from .live.sitl import check_binary, check_physics, run_sitl
     from .sim.experiment import OutputError, prepare_output
 
     prog = "adaptive-smc sitl"
     problem = check_binary(args.autopilot, args.binary)
     if problem is not None:
         return _fail(prog, problem)
+    try:
+        check_physics(args.autopilot, args.physics, args.mocap)
+    except ValueError as exc:
+        return _fail(prog, str(exc))
     if args.case is not None and not Path(args.case).is_file():
         return _fail(prog, f"--case {args.case}: no such file")
     out = Path(args.out)
@@ -208,7 +212,8 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     except OutputError as exc:
         return _fail(prog, str(exc))
     print(f"{prog}: {args.autopilot} SITL ({args.binary}), controller {args.controller}, "
-          f"mocap {args.mocap}, {args.runs} run(s) from a cold boot -> {out}", file=sys.stderr)
+          f"mocap {args.mocap}, physics {args.physics}, {args.runs} run(s) from a cold boot "
+          f"-> {out}", file=sys.stderr)
 
     last = {"line": ""}
 
@@ -226,7 +231,7 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     summary = run_sitl(args.autopilot, Path(args.binary), out,
                        case=Path(args.case) if args.case else None, runs=args.runs,
                        controller=args.controller, progress=progress, report=report,
-                       mocap=args.mocap)
+                       mocap=args.mocap, physics=args.physics)
     runs = summary["sitl"]["runs"]
     good = sum(1 for r in runs if r["engaged"] and r["landed"] and r["disarmed"]
                and not r["left_running"])
@@ -403,6 +408,11 @@ def build_parser() -> argparse.ArgumentParser:
                            "truth at 100 Hz, 0.3 mm noise, 5 ms latency) forwarded to the "
                            "autopilot's EKF as its only position source and flown on by the "
                            "controller; metrics also against the noiseless truth")
+    sitl.add_argument("--physics", choices=("sitl", "plant"), default="sitl",
+                      help="sitl (default): the firmware's own simulator; plant: this "
+                           "package's plant (ground and wall effect, turbulence; the --case "
+                           "file's plant section) is the firmware's physics and its Vicon — "
+                           "ArduCopter only, over its JSON backend (docs/firmware-physics.md)")
     sitl.set_defaults(func=cmd_sitl)
 
     from .bag.recover import add_bag_recover_parser

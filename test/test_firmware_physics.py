@@ -235,3 +235,72 @@ def test_the_recorded_take_off_lifts_the_plant_and_a_lost_frame_is_counted():
     assert max(heights) > heights[0] + 0.05, (heights[0], max(heights))
     assert -replies[-1]["position"][2] > 0.05 or vz > 0.0
     assert server.plant.state[0, POS][2] > 0.0
+
+
+@pytest.mark.ros
+def test_the_plant_node_serves_the_firmware_and_publishes_odometry_per_twelve_frames(
+        node_launcher, ros_client):
+    """``plant`` with ``command.source: ardupilot_json`` (a real process over real DDS): the
+    recorded firmware frames, sent over UDP as the firmware sends them, are each answered;
+    ``odom`` flows at one sample per 12 frames (100 Hz of 1200 Hz frames) from the first
+    frame, the vehicle standing on its gear at the case's start (x, y)."""
+    from nav_msgs.msg import Odometry
+    from ros_harness import sensor_qos
+
+    port = free_loopback_port(socket.SOCK_DGRAM)
+    odom = ros_client.subscribe(Odometry, "odom", sensor_qos())
+    node = node_launcher.start_plant("-p", "command.source:=ardupilot_json", "-p",
+                                     "clock.mode:=wall", "-p", "lockstep:=false",
+                                     "-p", f"firmware.port:={port}")
+    node.wait_for_output("physics of ArduCopter firmware")
+    odom.wait_matched()
+    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    client.bind(("127.0.0.1", 0))
+    client.settimeout(5.0)
+    try:
+        replies = []
+        for data in PACKETS[:200] + PACKETS[200:800]:  # the rest, then the take-off's start
+            client.sendto(data, ("127.0.0.1", port))
+            replies.append(json.loads(client.recvfrom(4096)[0]))
+    finally:
+        client.close()
+    new_frames = len({parse_servo_packet(p).frame_count for p in PACKETS[:200]}) + 600 - 1
+    samples = odom.wait_for(new_frames // 12 - 2, timeout_s=10.0)
+    assert len(samples) <= new_frames // 12 + 2
+    first = samples[0].pose.pose.position
+    assert (first.x, first.y) == pytest.approx((0.0, 0.0), abs=2e-3)  # case 3 starts at x, y 0
+    assert first.z == pytest.approx(0.1, abs=2e-3)  # on its 0.1 m gear
+    assert replies[-1]["timestamp"] > 0.3
+    assert node.alive(), node.describe()
+    assert node.stop() == 0, node.describe()
+
+
+def test_physics_plant_is_refused_where_it_cannot_fly_with_one_line():
+    from adaptive_smc.live.sitl import AUTOPILOTS, check_physics, params_files
+
+    check_physics("ardupilot", "plant", "off")
+    with pytest.raises(ValueError, match="only with --autopilot ardupilot"):
+        check_physics("px4", "plant", "off")
+    with pytest.raises(ValueError, match="--mocap truth is for the firmware's own simulator"):
+        check_physics("ardupilot", "plant", "truth")
+    with pytest.raises(ValueError, match="--physics: 'gazebo'"):
+        check_physics("ardupilot", "gazebo", "off")
+    spec = AUTOPILOTS["ardupilot"]
+    case = Path("config/case3_wall_adaptive.yaml")
+    files = [f.name for f in params_files(spec, case, "off", "plant")]
+    assert files == ["sitl_ardupilot.yaml", "case3_wall_adaptive.yaml",
+                     "sitl_ardupilot_plant.yaml"]  # the overlay last: cascaded on odom
+    assert [f.name for f in spec.autopilot_params_files("off", "plant")] == \
+        ["sitl_ardupilot_plant.parm"]
+
+
+def test_the_shipped_airframe_parameters_are_the_motor_model():
+    from adaptive_smc.live.autopilot_params import parameter_file
+    from adaptive_smc.resources import config_dir
+
+    shipped = parameter_file(config_dir() / "mavlink" / "sitl_ardupilot_plant.parm")
+    for name, value in ArduCopterMotors().parameters().items():
+        assert float(shipped[name]) == float(value), name
+    vehicle = VehicleParams()
+    assert float(shipped["MOT_THST_HOVER"]) == pytest.approx(
+        vehicle.hover_thrust_n / 4 / vehicle.rotor_thrust_max_n, abs=5e-4)

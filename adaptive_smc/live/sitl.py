@@ -49,6 +49,13 @@ from .fly import init_rclpy_in, ros_environment, start_logged
 
 CONTROLLERS = ("asmc", "autopilot")
 MOCAP = ("off", "truth")
+PHYSICS = ("sitl", "plant")
+"""``sitl``: the firmware's own simulator; ``plant``: this package's plant as its physics
+(ArduCopter's JSON backend, :mod:`adaptive_smc.sitl.physics`)."""
+PLANT_PHYSICS_PORT = 9002
+"""The plant's UDP port for ArduCopter SITL instance 0's JSON backend."""
+PLANT_TOPICS = {"odom": "", "plant/true_disturbance": ""}
+"""Recorded too with ``physics = plant`` (the plant node's Vicon and its true disturbance)."""
 BOOT_TIMEOUT_S = 200.0
 """Cold boot to hand-over, at most (ArduCopter's EKF needs 10–40 s for a position, PX4 SIH's
 EKF2 ~70 s to align with SIH's IMU noise modelled; the bridge's own ``auto_timeout_s`` of the
@@ -97,10 +104,12 @@ class SitlAutopilot:
     command: Callable[[Path, Path, Path | None], tuple[list[str], dict[str, str]]]
     autopilot_params: str = ""
     mocap_autopilot_params: str = ""
+    plant_autopilot_params: str = ""
 
-    def autopilot_params_files(self, mocap: str) -> list[Path]:
+    def autopilot_params_files(self, mocap: str, physics: str = "sitl") -> list[Path]:
         """The autopilot parameter files of a run, in layering order."""
-        names = [self.autopilot_params, self.mocap_autopilot_params if mocap == "truth" else ""]
+        names = [self.autopilot_params, self.mocap_autopilot_params if mocap == "truth" else "",
+                 self.plant_autopilot_params if physics == "plant" else ""]
         return [config_dir() / "mavlink" / name for name in names if name]
 
     def mocap_params_file(self) -> str:
@@ -191,7 +200,8 @@ def _px4_command(binary: Path, workdir: Path, params: Path | None
 
 AUTOPILOTS: dict[str, SitlAutopilot] = {
     "ardupilot": SitlAutopilot("ardupilot", "tcp:127.0.0.1:5760", "sitl_ardupilot.yaml",
-                               _ardupilot_command, "", "sitl_ardupilot_mocap.parm"),
+                               _ardupilot_command, "", "sitl_ardupilot_mocap.parm",
+                               "sitl_ardupilot_plant.parm"),
     "px4": SitlAutopilot("px4", "udpin:127.0.0.1:14540", "sitl_px4.yaml", _px4_command,
                          "sitl_px4.params", "sitl_px4_mocap.params"),
 }
@@ -386,52 +396,72 @@ def estimate_heard(count: int, last_s: float | None, now_s: float) -> str:
     return f"vehicle/odom: {count} messages, the last {now_s - last_s:.1f} s before the timeout"
 
 
-def params_files(autopilot: SitlAutopilot, case: Path | None, mocap: str = "off") -> list[Path]:
+def params_files(autopilot: SitlAutopilot, case: Path | None, mocap: str = "off",
+                 physics: str = "sitl") -> list[Path]:
     """The bridge + controller params files of a run, in layering order: the shipped
-    ``sitl_<autopilot>.yaml``, its ``_mocap`` overlay with ``mocap = truth``, the case."""
+    ``sitl_<autopilot>.yaml``, its ``_mocap`` overlay with ``mocap = truth``, the case, and
+    with ``physics = plant`` the ``_plant`` overlay (last: a case's controller section must not
+    undo what flying a real autopilot on the plant's odometry needs)."""
     mavlink = config_dir() / "mavlink"
     files = [mavlink / autopilot.params_file]
     if mocap == "truth":
         files.append(mavlink / autopilot.mocap_params_file())
-    return [*files, *([case] if case is not None else [])]
+    files += [case] if case is not None else []
+    if physics == "plant":
+        files.append(mavlink / autopilot.params_file.replace(".yaml", "_plant.yaml"))
+    return files
 
 
 def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
                   case: Path | None, controller: str, mission_s: float,
                   progress=None, fault=None, bridge_url: str | None = None,
-                  mocap: str = "off", vicon_args: list[str] | None = None) -> RunOutcome:
+                  mocap: str = "off", vicon_args: list[str] | None = None,
+                  physics: str = "sitl") -> RunOutcome:
     """One cold-boot run into ``run_dir`` (``sitl/`` work dir, ``logs/``, ``bag/``).
 
     ``fault`` is passed to :func:`_watch`; ``bridge_url`` replaces the autopilot's link URL
     (a fault-injecting proxy in between). ``mocap = truth`` (module docstring) adds the
-    ``vicon`` process, with ``vicon_args`` (``-p name:=value``: a dropout schedule) appended."""
-    if mocap not in MOCAP:
-        raise ValueError(f"--mocap: {mocap!r}; allowed: {', '.join(MOCAP)}")
+    ``vicon`` process, with ``vicon_args`` (``-p name:=value``: a dropout schedule) appended.
+    ``physics = plant`` (ArduCopter only): the ``plant`` node, with the case's plant section,
+    is the firmware's physics (``--model JSON``) and its Vicon; the controller flies on that
+    ``odom``."""
+    check_physics(autopilot.name, physics, mocap)
     workdir, logs = run_dir / "sitl", run_dir / "logs"
     shutil.rmtree(run_dir, ignore_errors=True)  # a cold boot: nothing from an earlier run
     workdir.mkdir(parents=True)
     logs.mkdir()
     env = ros_environment(dict(os.environ, ROS_DOMAIN_ID=str(_domain_id(run_dir))))
     on_mocap = mocap == "truth"
-    autopilot_params = merge_parameter_files(autopilot.autopilot_params_files(mocap),
+    on_plant = physics == "plant"
+    autopilot_params = merge_parameter_files(autopilot.autopilot_params_files(mocap, physics),
                                              run_dir / "autopilot.params")
     argv, extra = autopilot.command(binary.resolve(), workdir, autopilot_params)
+    params = [arg for path in params_files(autopilot, case, mocap, physics)
+              for arg in ("--params-file", str(path))]
+    processes: dict[str, subprocess.Popen] = {}
+    if on_plant:  # the physics first: the firmware's first frame waits for nobody
+        argv[argv.index("--model") + 1] = "JSON:127.0.0.1"
+        processes["plant"] = _node("plant", [
+            *([] if case is None else ["--params-file", str(case)]), "-p",
+            "command.source:=ardupilot_json", "-p", "clock.mode:=wall", "-p",
+            "lockstep:=false", "-p", f"firmware.port:={PLANT_PHYSICS_PORT}"],
+            env, run_dir, logs / "plant.log")
     sitl, parameters = boot_with_parameters(
         autopilot, lambda boot: _start(argv, dict(env, **extra), workdir,
                                        logs / f"sitl{'' if boot == 1 else boot}.log"),
         parameter_file(autopilot_params) if autopilot_params else {})
     if parameters.get("failure"):
-        left = [] if stop_group(sitl, signal.SIGINT) else ["sitl"]
+        left = [name for name, proc in [("sitl", sitl), *processes.items()]
+                if not stop_group(proc, signal.SIGINT)]
         return RunOutcome(failure=parameters["failure"], left_running=left,
                           autopilot_params=parameters)
-    params = [arg for path in params_files(autopilot, case, mocap)
-              for arg in ("--params-file", str(path))]
     position = controller == "autopilot"
     bag = run_dir / "bag"
-    recorded = {**SITL_TOPICS, **(MOCAP_TOPICS if on_mocap else {})}
+    recorded = {**SITL_TOPICS, **(MOCAP_TOPICS if on_mocap else {}),
+                **(PLANT_TOPICS if on_plant else {})}
     topics = "[" + ",".join(f"'{t}'" for t in recorded) + "]"
     types = "[" + ",".join(f"'{t}'" for t in recorded.values()) + "]"
-    processes = {"sitl": sitl}
+    processes["sitl"] = sitl
     processes["recorder"] = _node("recorder", ["-p", f"output:={bag}", "-p", f"topics:={topics}",
                                                "-p", f"types:={types}",
                                                "-p", "best_effort_topics:=['vehicle/odom']"],
@@ -440,11 +470,11 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
         processes["vicon"] = _start(
             [sys.executable, "-m", "adaptive_smc.live.vicon_node", "--ros-args", "-p",
              f"autopilot:={autopilot.name}", "-p", f"start.recorder_status:={MATCHED_TOPIC}",
-             "-p", f"expect_params:={autopilot_params or ''}",
              *(vicon_args or [])], env, run_dir,
             logs / "vicon.log")
     processes["controller"] = _node(
-        "controller", [*params, *([] if on_mocap else ["-r", "odom:=vehicle/odom"]), "-p",
+        "controller", [*params, *([] if on_mocap or on_plant else ["-r", "odom:=vehicle/odom"]),
+                       "-p",
                        f"output:={'position_setpoint' if position else 'attitude_thrust'}"],
         env, run_dir, logs / "controller.log")
     processes["mavlink_bridge"] = _node(
@@ -455,13 +485,14 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
                        "case": f"sitl_{autopilot.name}_{controller}", "formulation": "cascaded"
                        if not position else "", "seed": -1,
                        "meta": {"source": "adaptive-smc sitl", "autopilot": autopilot.name,
-                                "controller": controller, "mocap": mocap}})
+                                "controller": controller, "mocap": mocap,
+                                "physics": physics}})
     deadline = time.monotonic() + BOOT_TIMEOUT_S + mission_s + LANDING_TIMEOUT_S
     try:
         outcome = _watch(env, processes, deadline, info, logs, progress, fault)
     finally:
         left = []
-        for name in ("controller", "mavlink_bridge", "vicon", "sitl", "recorder"):
+        for name in ("controller", "mavlink_bridge", "vicon", "sitl", "plant", "recorder"):
             if name in processes and not stop_group(processes[name], signal.SIGINT):
                 left.append(name)
     outcome.left_running = left
@@ -510,13 +541,29 @@ def boot_with_parameters(autopilot: SitlAutopilot, start: Callable[[int], subpro
     return sitl, values
 
 
+def check_physics(autopilot: str, physics: str, mocap: str) -> None:
+    """``ValueError`` (one line) for a ``physics`` / ``mocap`` combination that cannot fly."""
+    if mocap not in MOCAP:
+        raise ValueError(f"--mocap: {mocap!r}; allowed: {', '.join(MOCAP)}")
+    if physics not in PHYSICS:
+        raise ValueError(f"--physics: {physics!r}; allowed: {', '.join(PHYSICS)}")
+    if physics == "plant" and autopilot != "ardupilot":
+        raise ValueError(f"--physics plant: only with --autopilot ardupilot (its JSON "
+                         f"backend) so far; PX4's simulator MAVLink API is not built yet "
+                         f"(docs/firmware-physics.md), got --autopilot {autopilot}")
+    if physics == "plant" and mocap == "truth":
+        raise ValueError("--physics plant flies on the plant's own Vicon already; "
+                         "--mocap truth is for the firmware's own simulator")
+
+
 def _domain_id(run_dir: Path) -> int:
     """A ROS domain for one run (1…101), different for consecutive runs of one invocation."""
     return (os.getpid() + hash(run_dir.name)) % 101 + 1
 
 
 def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, runs: int = 1,
-             controller: str = "asmc", progress=None, report=None, mocap: str = "off") -> dict:
+             controller: str = "asmc", progress=None, report=None, mocap: str = "off",
+             physics: str = "sitl") -> dict:
     """``runs`` cold-boot flights into ``out/run_NN/``; ``out/summary.json`` (written last)
     holds the ``fly`` schema over all bags (hand-over to landing start) plus ``"sitl"``
     (module docstring).
@@ -537,16 +584,16 @@ def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, 
         raise ValueError(f"--autopilot: {autopilot!r}; allowed: {', '.join(AUTOPILOTS)}")
     if controller not in CONTROLLERS:
         raise ValueError(f"--controller: {controller!r}; allowed: {', '.join(CONTROLLERS)}")
-    if mocap not in MOCAP:
-        raise ValueError(f"--mocap: {mocap!r}; allowed: {', '.join(MOCAP)}")
+    check_physics(autopilot, physics, mocap)
     spec = AUTOPILOTS[autopilot]
-    plan = plan_from_files(params_files(spec, case, mocap))
+    plan = plan_from_files(params_files(spec, case, mocap, physics))
     start = time.perf_counter()
     entries, bags = [], []
     for k in range(runs):
         run_dir = out / f"run_{k + 1:02d}"
         outcome = fly_sitl_once(spec, binary, run_dir, case, controller,
-                                plan.takeoff_s + plan.mission_s, progress, mocap=mocap)
+                                plan.takeoff_s + plan.mission_s, progress, mocap=mocap,
+                                physics=physics)
         entry: dict = {"run": k + 1, "engaged": outcome.engaged, "landed": outcome.landed,
                        "disarmed": outcome.disarmed, "failure": outcome.failure or None,
                        "engagement": outcome.engagement,
@@ -570,6 +617,7 @@ def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, 
 
         plot_all(records, summary, out)
     summary["sitl"] = {"autopilot": autopilot, "controller": controller, "mocap": mocap,
+                       "physics": physics,
                        "binary": str(binary), "release": release_label(autopilot, binary),
                        "runs": entries, "all": across_runs(entries),
                        "plan": {"spool_s": plan.spool_s, "climb_s": plan.climb_s,

@@ -31,12 +31,21 @@ Rotor commands (``command.source``):
   odometry and the true disturbance flow. Stamps are on the wall clock (this mode requires
   ``clock.mode`` wall: the autopilot's timers are wall time).
 
+* ``ardupilot_json`` — from real ArduCopter firmware (``arducopter --model JSON``): the plant
+  is its physics over the JSON backend, in lockstep, one plant frame per firmware frame
+  (:mod:`adaptive_smc.sitl.physics.server`, ``firmware.*`` parameters; the physics rate is the
+  firmware's frame rate). The vehicle starts standing on its gear; ``odom`` is the sensor
+  model's odometry at ``sensor.rate_hz`` of firmware frames, stamped on the wall clock (this
+  mode requires ``clock.mode`` wall: the firmware paces itself in real time). Nothing is
+  published before the firmware's first frame.
+
 Services: ``~/reset`` (std_srvs/Trigger) starts a new flight from the initial state with the
 next seed (mavlink: held again until the double is engaged).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from collections import deque
@@ -83,9 +92,17 @@ EXTRA = {
         "recorder to wait for)")),
     "start.timeout_s": (30.0, ParamSpec("longest such hold (wall time) [s]", low=0.0,
                                         high=600.0)),
-    "command.source": ("ros", ParamSpec("rotor commands from cmd/wrench (ros) or from the "
-                                        "MAVLink vehicle double (mavlink; mavlink.*)",
-                                        choices=("ros", "mavlink"))),
+    "command.source": ("ros", ParamSpec("rotor commands from cmd/wrench (ros), from the "
+                                        "MAVLink vehicle double (mavlink; mavlink.*) or from "
+                                        "ArduCopter firmware over its JSON physics backend "
+                                        "(ardupilot_json; firmware.*)",
+                                        choices=("ros", "mavlink", "ardupilot_json"))),
+    "firmware.port": (9002, ParamSpec("ardupilot_json: UDP port the firmware sends its servo "
+                                      "packets to (9002 + 10 x its instance)", low=1024,
+                                      high=65535)),
+    "firmware.imu_noise": (True, ParamSpec("ardupilot_json: add the IMU model's noise and "
+                                           "turn-on bias (ICM-42688-P) to what the firmware "
+                                           "reads")),
 }
 
 
@@ -112,10 +129,11 @@ class PlantNode(Node):
         self._start_subscribers = int(extra["start.odom_subscribers"])
         self._start_timeout = float(extra["start.timeout_s"])
         recorder_status = str(extra["start.recorder_status"])
-        mavlink = extra["command.source"] == "mavlink"
-        if mavlink and self._sim:
-            raise ParameterError("command.source: mavlink needs clock.mode wall (the autopilot "
-                                 "runs on the wall clock); got clock.mode sim")
+        source = extra["command.source"]
+        mavlink = source == "mavlink"
+        if source != "ros" and self._sim:
+            raise ParameterError(f"command.source: {source} needs clock.mode wall (the "
+                                 "autopilot runs on the wall clock); got clock.mode sim")
         self._lock = threading.Lock()
         self._answered = threading.Condition(self._lock)
         self._last_cmd_stamp = -1
@@ -125,26 +143,33 @@ class PlantNode(Node):
         self._time_offset_ns = 0
         self._new_flight(self.params)
         self._stepper = self._start_double(double_params) if mavlink else None
+        self._firmware = (self._start_firmware_physics(int(extra["firmware.port"]),
+                                                       bool(extra["firmware.imu_noise"]))
+                          if source == "ardupilot_json" else None)
 
         self._odom_pub = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
         self._truth_pub = self.create_publisher(AccelStamped, "plant/true_disturbance", 10)
         self._clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=10)) \
             if self._sim else None
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        if self._stepper is None:
+        if source == "ros":
             self.create_subscription(WrenchStamped, "cmd/wrench", self._on_wrench, 10)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self._recorder = RecorderMatch(self, recorder_status)
         self.create_timer(1.0, self._publish_diagnostics)
         self._running = True
-        self._thread = threading.Thread(target=self._loop, name="plant-physics", daemon=True)
+        self._thread = threading.Thread(
+            target=self._loop if self._firmware is None else self._serve_firmware,
+            name="plant-physics", daemon=True)
         self._thread.start()
         self.get_logger().info(
             f"plant: {self.params.physics_rate_hz:g} Hz physics, odometry "
             f"{self.params.sensor.rate_hz:g} Hz, clock {'sim' if self._sim else 'wall'}"
             + (" (lockstep)" if self._lockstep else "") + f", seed {self._seed}"
             + (f", commands from a MAVLink {double_params.autopilot} double on "
-               f"{double_params.url}" if mavlink else ""))
+               f"{double_params.url}" if mavlink else "")
+            + (f", physics of ArduCopter firmware (JSON backend) on UDP "
+               f"{int(extra['firmware.port'])}" if self._firmware is not None else ""))
 
     @property
     def params(self) -> PlantParams:
@@ -164,15 +189,51 @@ class PlantNode(Node):
                                  f"({exc})") from None
         return DoubleStepper(double)
 
-    def _new_flight(self, params: PlantParams) -> None:
-        self._plant = BatchPlant([params], [self._seed])
-        self._per_sample = round(params.physics_rate_hz / params.sensor.rate_hz)
-        self._delay_steps = round(params.sensor.delay_s * params.physics_rate_hz)
+    def _start_firmware_physics(self, port: int, imu_noise: bool):
+        """The plant as ArduCopter's JSON physics (module docstring), its socket bound."""
+        from ..sitl.physics.server import ArduPilotJsonPhysics
+
+        try:
+            return ArduPilotJsonPhysics(self.params, self._seed, imu_noise=imu_noise,
+                                        address=("127.0.0.1", port),
+                                        on_frame=self._on_firmware_frame)
+        except OSError as exc:
+            raise ParameterError(f"firmware.port: cannot bind UDP 127.0.0.1:{port} "
+                                 f"({exc})") from None
+
+    def _serve_firmware(self) -> None:
+        """Answer the firmware's frames until stopped (each stepped frame: :meth:`_sense`)."""
+        while self._running:
+            with self._lock:
+                self._firmware.serve_frame(0.05)
+        self._firmware.close()
+
+    def _on_firmware_frame(self, plant: BatchPlant, _t_s: float) -> None:
+        if plant is not self._plant:  # the firmware's first frame, or it restarted
+            self._plant = plant
+            self._new_sampling(plant.params[0], plant.dt_s)
+        self._ticks += 1
+        self._sense(plant)
+
+    def _new_sampling(self, params: PlantParams, dt_s: float) -> None:
+        self._per_sample = round(1.0 / (dt_s * params.sensor.rate_hz))
+        self._delay_steps = round(params.sensor.delay_s / dt_s)
         self._dropouts = DropoutSchedule(params.sensor)
         self._pending: deque = deque()
 
+    def _new_flight(self, params: PlantParams) -> None:
+        self._plant = BatchPlant([params], [self._seed])
+        self._new_sampling(params, 1.0 / params.physics_rate_hz)
+
     def _reconfigure(self, params: PlantParams) -> None:
-        """Live change: keep the state, rebuild the environment with the new parameters."""
+        """Live change: keep the state, rebuild the environment with the new parameters (with
+        firmware physics: from the firmware's next flight on)."""
+        if self._firmware is not None:
+            self._firmware.params = dataclasses.replace(
+                params, ground_contact=self._firmware.params.ground_contact)
+            self.get_logger().warning("plant parameters changed: in effect from the "
+                                      "firmware's next flight (it restarts)")
+            return
         with self._lock:
             state, command = self._plant.state.copy(), self._plant.rotor_command_n.copy()
             steps = self._plant.steps
@@ -198,6 +259,11 @@ class PlantNode(Node):
             self._answered.notify_all()
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response):
+        if self._firmware is not None:
+            response.success = False
+            response.message = ("firmware physics: a new flight starts when the firmware "
+                                "restarts (its frame count starts again)")
+            return response
         with self._lock:
             self._time_offset_ns = self._now_ns()
             self._seed += 1
