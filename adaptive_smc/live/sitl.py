@@ -541,6 +541,19 @@ def boot_with_parameters(autopilot: SitlAutopilot, start: Callable[[int], subpro
     return sitl, values
 
 
+def firmware_frames(bag: Path) -> dict[str, int]:
+    """The plant's last frame accounting in ``bag`` (its ``/diagnostics``: frames, repeats,
+    lost, resets; empty if it never reported)."""
+    from ..bag.reader import read_diagnostics
+
+    last: dict[str, int] = {}
+    for _, _, name, _, values in read_diagnostics(bag):
+        if "plant" in name and "firmware.frames" in values:
+            last = {key.removeprefix("firmware."): int(float(value))
+                    for key, value in values.items() if key.startswith("firmware.")}
+    return last
+
+
 def check_physics(autopilot: str, physics: str, mocap: str) -> None:
     """``ValueError`` (one line) for a ``physics`` / ``mocap`` combination that cannot fly."""
     if mocap not in MOCAP:
@@ -600,6 +613,8 @@ def run_sitl(autopilot: str, binary: Path, out: Path, case: Path | None = None, 
                        "left_running": outcome.left_running,
                        **({"autopilot_params": outcome.autopilot_params}
                           if outcome.autopilot_params else {})}
+        if outcome.bag is not None and physics == "plant":
+            entry["firmware_frames"] = firmware_frames(outcome.bag)
         if outcome.bag is not None:
             record = read_records([outcome.bag], workers=1)[0]
             entry.update(phase_metrics(record, plan))
@@ -640,6 +655,11 @@ def _run_line(entry: dict) -> str:
     line = (f"{head} take-off max {('-' if takeoff is None else f'{takeoff:.3f}')} m, hold "
             f"x / y / z {axes_mm(entry.get('hold_mean_error_m'))} mm, dip "
             f"{axes_mm(entry.get('dip_mean_error_m'))} mm")
+    frames = entry.get("firmware_frames")
+    if frames:
+        line += (f"; firmware frames {frames.get('frames', 0)} at "
+                 f"{frames.get('frame_rate_hz', 0)} Hz, lost {frames.get('lost', 0)}, "
+                 f"repeated {frames.get('repeats', 0)}")
     truth = entry.get("truth")
     if truth:
         takeoff = truth.get("takeoff_max_error_m")

@@ -361,6 +361,13 @@ class PlantNode(Node):
         if self._stepper is not None:
             values["held"] = str(held)
             values.update({f"mavlink.{k}": v for k, v in self._stepper.double.status().items()})
+        if self._firmware is not None:  # the lockstep's frame accounting
+            frames = self._firmware.accounting
+            values.update({"firmware.frame_rate_hz": str(self._firmware.frame_rate_hz),
+                           "firmware.frames": str(frames.frames),
+                           "firmware.repeats": str(frames.repeats),
+                           "firmware.lost": str(frames.lost),
+                           "firmware.resets": str(frames.resets)})
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = time_msg(self._now_ns())
