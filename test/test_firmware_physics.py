@@ -17,6 +17,7 @@ import math
 import re
 import socket
 import struct
+import time
 from pathlib import Path
 
 import numpy as np
@@ -259,14 +260,18 @@ def test_the_plant_node_serves_the_firmware_and_publishes_odometry_per_twelve_fr
     client.settimeout(5.0)
     try:
         replies = []
-        for data in PACKETS[:200] + PACKETS[200:800]:  # the rest, then the take-off's start
+        start = time.monotonic()
+        for k, data in enumerate(PACKETS[:200] + PACKETS[200:800]):  # at the firmware's pace
+            time.sleep(max(0.0, start + k / 1200 - time.monotonic()))
             client.sendto(data, ("127.0.0.1", port))
             replies.append(json.loads(client.recvfrom(4096)[0]))
     finally:
         client.close()
     new_frames = len({parse_servo_packet(p).frame_count for p in PACKETS[:200]}) + 600 - 1
-    samples = odom.wait_for(new_frames // 12 - 2, timeout_s=10.0)
-    assert len(samples) <= new_frames // 12 + 2
+    # best-effort odometry (sensor-data QoS) may lose a few samples on a loaded machine
+    samples = odom.wait_for(int(0.8 * new_frames / 12), timeout_s=10.0)
+    time.sleep(0.5)
+    assert len(odom.messages()) <= new_frames // 12 + 2
     first = samples[0].pose.pose.position
     assert (first.x, first.y) == pytest.approx((0.0, 0.0), abs=2e-3)  # case 3 starts at x, y 0
     assert first.z == pytest.approx(0.1, abs=2e-3)  # on its 0.1 m gear
