@@ -56,5 +56,10 @@ controller:
       land_service: mavlink_bridge/land  # if the disarm stays refused (the autopilot lands)
     reference:
       kind: hold_dip                    # relative to the take-off point and heading
-      hold_dip: {hold_z_m: 1.0, hold_s: 60.0, transition_s: 4.0, z_low_m: 0.25,
-                 z_high_m: 1.25, period_s: 15.0, dip_s: 80.0, yaw_rad: 0.0}
+      # On GPS the dip stays 1-2 m above the take-off point, not the paper's 0.25 m: PX4 SIH's
+      # GPS-based height is 0.27 m below to 0.94 m above the truth in the hold and drifted
+      # 0.67 m within one 60-s hold (v1.15.4; the ulogs' groundtruth), so a 0.25-m dip met the
+      # real ground and PX4 disarmed on landing (1 of 3 runs). The mocap overlay restores the
+      # paper's dip (docs/mavlink.md, "Every release").
+      hold_dip: {hold_z_m: 1.0, hold_s: 60.0, transition_s: 4.0, z_low_m: 1.0,
+                 z_high_m: 2.0, period_s: 15.0, dip_s: 80.0, yaw_rad: 0.0}

@@ -11,6 +11,8 @@ mavlink_bridge:
     mocap: {enabled: true, message: odometry, frame: local_ned, rate_hz: 100.0}
 controller:
   ros__parameters:
+    reference:
+      hold_dip: {z_low_m: 0.25, z_high_m: 1.25}  # the paper's dip: the mocap height is exact
     odometry:
       velocity_bias_time_constant_s: 0.0  # the Vicon's velocity is consistent with its pose
     odom_timeout_s: 0.5                 # Vicon at 100 Hz; a longer gap is the node's failsafe
