@@ -426,6 +426,7 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
     is the firmware's physics (``--model JSON``) and its Vicon; the controller flies on that
     ``odom``."""
     check_physics(autopilot.name, physics, mocap)
+    case = None if case is None else case.resolve()  # the nodes run in run_dir
     workdir, logs = run_dir / "sitl", run_dir / "logs"
     shutil.rmtree(run_dir, ignore_errors=True)  # a cold boot: nothing from an earlier run
     workdir.mkdir(parents=True)
@@ -451,9 +452,11 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
                                        logs / f"sitl{'' if boot == 1 else boot}.log"),
         parameter_file(autopilot_params) if autopilot_params else {})
     if parameters.get("failure"):
+        dead = [f"{name} exited early: {_last_line(logs / (name + '.log'))}"
+                for name, proc in processes.items() if proc.poll() is not None]
         left = [name for name, proc in [("sitl", sitl), *processes.items()]
                 if not stop_group(proc, signal.SIGINT)]
-        return RunOutcome(failure=parameters["failure"], left_running=left,
+        return RunOutcome(failure="; ".join([parameters["failure"], *dead]), left_running=left,
                           autopilot_params=parameters)
     position = controller == "autopilot"
     bag = run_dir / "bag"
