@@ -466,8 +466,9 @@ def fly_sitl_once(autopilot: SitlAutopilot, binary: Path, run_dir: Path,
     types = "[" + ",".join(f"'{t}'" for t in recorded.values()) + "]"
     processes["sitl"] = sitl
     processes["recorder"] = _node("recorder", ["-p", f"output:={bag}", "-p", f"topics:={topics}",
-                                               "-p", f"types:={types}",
-                                               "-p", "best_effort_topics:=['vehicle/odom']"],
+                                               "-p", f"types:={types}", "-p",
+                                               "best_effort_topics:=['vehicle/odom'"
+                                               + (",'odom']" if on_plant else "]")],
                                   env, run_dir, logs / "recorder.log")
     if on_mocap:
         processes["vicon"] = _start(
