@@ -129,17 +129,24 @@ def _phases(bag: Path) -> list[str]:
     return phases
 
 
-@pytest.mark.parametrize("autopilot, binary", RELEASES)
-def test_cold_boot_flight_engages_takes_off_tracks_lands_and_disarms(autopilot, binary, tmp_path,
-                                                                      short_case):
-    binary = _binary(autopilot, binary)
+def _fly_short_plan(autopilot: str, binary: str | None, run_dir: Path, case: Path,
+                    controller: str):
+    """One cold-boot flight of the short plan with ``controller``; (outcome, plan), asserted
+    engaged, landed, disarmed and nothing left running."""
     spec = AUTOPILOTS[autopilot]
-    plan = plan_from_files([config_dir() / "mavlink" / spec.params_file, short_case])
-    outcome = fly_sitl_once(spec, binary, tmp_path / "run", short_case, "asmc",
+    plan = plan_from_files([config_dir() / "mavlink" / spec.params_file, case])
+    outcome = fly_sitl_once(spec, _binary(autopilot, binary), run_dir, case, controller,
                             plan.takeoff_s + plan.mission_s)
     assert not outcome.failure, outcome.failure
     assert outcome.engaged and outcome.landed and outcome.disarmed
     assert outcome.left_running == []
+    return outcome, plan
+
+
+@pytest.mark.parametrize("autopilot, binary", RELEASES)
+def test_cold_boot_flight_engages_takes_off_tracks_lands_and_disarms(autopilot, binary, tmp_path,
+                                                                      short_case):
+    outcome, plan = _fly_short_plan(autopilot, binary, tmp_path / "run", short_case, "asmc")
     counts = _bag_topics(outcome.bag)  # an independent reader
     assert counts["/vehicle/odom"] > 40 * (plan.takeoff_s + plan.mission_s)
     assert counts["/cmd/wrench"] > 0
@@ -156,14 +163,8 @@ def test_the_autopilots_own_position_controller_flies_the_same_plan(autopilot, b
     """``--controller autopilot``, the baseline: ArduCopter 4.7-dev never left the ground on
     GUIDED position targets alone (disarmed 9 s after arming); with the bridge's NAV_TAKEOFF
     it takes off, holds, dips, lands and disarms like the ASMC run."""
-    binary = _binary(autopilot, binary)
-    spec = AUTOPILOTS[autopilot]
-    plan = plan_from_files([config_dir() / "mavlink" / spec.params_file, short_case])
-    outcome = fly_sitl_once(spec, binary, tmp_path / "run", short_case, "autopilot",
-                            plan.takeoff_s + plan.mission_s)
-    assert not outcome.failure, outcome.failure
-    assert outcome.engaged and outcome.landed and outcome.disarmed
-    assert outcome.left_running == []
+    outcome, plan = _fly_short_plan(autopilot, binary, tmp_path / "run", short_case,
+                                    "autopilot")
     assert _bag_topics(outcome.bag)["/cmd/position"] > 0
     metrics = phase_metrics(read_records([outcome.bag], workers=1)[0], plan)
     print(f"{autopilot} own position controller: {json.dumps(metrics)}")
