@@ -12,17 +12,21 @@ import shutil
 import sys
 from pathlib import Path
 
-from adaptive_smc.analysis.comparison import failures_text, format_comparison
+from adaptive_smc.analysis.comparison import (
+    ACCEPTANCE_GROUPS,
+    BASELINE,
+    CANDIDATE,
+    beats,
+    failures_text,
+    format_comparison,
+    lateral_1norm,
+)
 from adaptive_smc.sim.compare import FIGURE_FILE, CompareSettings, compare
 from adaptive_smc.sim.controllers import TRAINING_FLIGHTS, controllers
 from adaptive_smc.sim.scenarios import DROPOUTS, MASS_FACTORS, longest_outage_s, scenarios
 
 COMPARE_HEADING = "## Controller comparison"
-CANDIDATE, BASELINE = "asmc-cascaded", "pid"
 NOMINAL = "wall-dip"
-ACCEPTANCE_GROUPS = ("paper", "wall")
-"""Near-wall scenarios of these groups (nominal vehicle and sensing) make the acceptance check;
-the other near-wall scenarios (mass error, dropouts, latency) are reported beside it."""
 
 
 class _Progress:
@@ -41,22 +45,6 @@ def _mm(value: float | None) -> str:
     return "—" if value is None else f"{1000 * value:.1f}"
 
 
-def _lateral(cell: dict) -> float | None:
-    """Mean |e_x| + mean |e_y| [m] of a cell (None if no flight succeeded)."""
-    x, y = cell["error_1norm"]["x"], cell["error_1norm"]["y"]
-    return None if x is None or y is None else x + y
-
-
-def _beats(ours: float | None, theirs: float | None, ours_failed: int,
-           theirs_failed: int) -> bool:
-    """Lower error with no more failures; a controller with numbers beats one without."""
-    if ours is None:
-        return False
-    if theirs is None:
-        return True
-    return ours < theirs and ours_failed <= theirs_failed
-
-
 def _wall_checks(doc: dict, acceptance: bool) -> tuple[list[str], int, int]:
     """One row per near-wall scenario in (or, with ``acceptance`` False, outside) the acceptance
     groups: candidate vs baseline in z and lateral; the number of scenarios where the candidate
@@ -66,14 +54,16 @@ def _wall_checks(doc: dict, acceptance: bool) -> tuple[list[str], int, int]:
         if not info["near_wall"] or (info["group"] in ACCEPTANCE_GROUPS) != acceptance:
             continue
         ours, theirs = doc["results"][scenario][CANDIDATE], doc["results"][scenario][BASELINE]
-        z_ok = _beats(ours["error_1norm"]["z"], theirs["error_1norm"]["z"], ours["failures"],
-                      theirs["failures"])
-        lat_ok = _beats(_lateral(ours), _lateral(theirs), ours["failures"], theirs["failures"])
+        z_ok = beats(ours["error_1norm"]["z"], theirs["error_1norm"]["z"], ours["failures"],
+                     theirs["failures"])
+        lat_ok = beats(lateral_1norm(ours), lateral_1norm(theirs), ours["failures"],
+                       theirs["failures"])
         wins += z_ok and lat_ok
         total += 1
         rows.append(f"| {scenario} | {_mm(ours['error_1norm']['z'])} / "
-                    f"{_mm(theirs['error_1norm']['z'])} | {_mm(_lateral(ours))} / "
-                    f"{_mm(_lateral(theirs))} | {failures_text(ours)} / {failures_text(theirs)} "
+                    f"{_mm(theirs['error_1norm']['z'])} | {_mm(lateral_1norm(ours))} / "
+                    f"{_mm(lateral_1norm(theirs))} | {failures_text(ours)} / "
+                    f"{failures_text(theirs)} "
                     f"| {'yes' if z_ok else 'no'} | {'yes' if lat_ok else 'no'} |")
     return rows, wins, total
 

@@ -105,6 +105,29 @@ def failures_text(cell: dict) -> str:
     return text
 
 
+CANDIDATE, BASELINE = "asmc-cascaded", "pid"
+"""The acceptance check of the comparison: the cascaded ASMC against the PX4-style PID."""
+ACCEPTANCE_GROUPS = ("paper", "wall")
+"""Near-wall scenarios of these groups (nominal vehicle and sensing) make the acceptance check;
+the other near-wall scenarios (mass error, dropouts, latency) are reported beside it."""
+
+
+def lateral_1norm(cell: dict) -> float | None:
+    """Mean |e_x| + mean |e_y| [m] of a cell (None if no flight succeeded)."""
+    x, y = cell["error_1norm"]["x"], cell["error_1norm"]["y"]
+    return None if x is None or y is None else x + y
+
+
+def beats(ours: float | None, theirs: float | None, ours_failed: int,
+          theirs_failed: int) -> bool:
+    """Lower error with no more failures; a controller with numbers beats one without."""
+    if ours is None:
+        return False
+    if theirs is None:
+        return True
+    return ours < theirs and ours_failed <= theirs_failed
+
+
 def _number(value: float | None, digits: int) -> str:
     return _MISSING if value is None else f"{value:.{digits}f}"
 

@@ -21,12 +21,12 @@ import statistics
 from dataclasses import dataclass
 
 from ..resources import PAPER_CASES
+from .comparison import ACCEPTANCE_GROUPS, BASELINE, CANDIDATE, beats, lateral_1norm
 
 SEED_BLOCKS = (0, 12, 24, 36, 48)
 """Base seeds of the blocks (12 flights each: disjoint seeds 0…59); block 0 is the default."""
 OPEN, WALL, ADAPTIVE = PAPER_CASES
 FORMULATIONS = ("paper", "cascaded")
-CANDIDATE, BASELINE = "asmc-cascaded", "pid"
 WALL_SCENARIO = "wall-dip"
 NARROW_GAP = "wall-hover-0.15"
 MASS_SCENARIOS = ("mass-0.8", "mass-1.2")
@@ -66,18 +66,6 @@ def experiment_ratios(summary: dict) -> dict[str, float]:
     return out
 
 
-def _lateral(cell: dict) -> float | None:
-    x, y = cell["error_1norm"]["x"], cell["error_1norm"]["y"]
-    return None if x is None or y is None else x + y
-
-
-def _beats(ours: dict, theirs: dict, value) -> bool:
-    a, b = value(ours), value(theirs)
-    if a is None:
-        return False
-    return b is None or (a < b and ours["failures"] <= theirs["failures"])
-
-
 def comparison_headlines(doc: dict) -> dict[str, float]:
     """The comparison's headline numbers of one ``compare.json``: near-wall wins of the
     cascaded ASMC over the PID (lower z *and* lateral error, no more failures) among the
@@ -85,19 +73,21 @@ def comparison_headlines(doc: dict) -> dict[str, float]:
     and z under the mass errors [m]."""
     results = doc["results"]
     nominal = [s for s, info in doc["scenarios"].items()
-               if info["near_wall"] and info["group"] in ("paper", "wall")]
+               if info["near_wall"] and info["group"] in ACCEPTANCE_GROUPS]
 
     def z(cell: dict) -> float | None:
         return cell["error_1norm"]["z"]
 
-    wins = sum(_beats(results[s][CANDIDATE], results[s][BASELINE], z)
-               and _beats(results[s][CANDIDATE], results[s][BASELINE], _lateral)
-               for s in nominal)
+    def wins_on(scenario: str, value) -> bool:
+        ours, theirs = results[scenario][CANDIDATE], results[scenario][BASELINE]
+        return beats(value(ours), value(theirs), ours["failures"], theirs["failures"])
+
+    wins = sum(wins_on(s, z) and wins_on(s, lateral_1norm) for s in nominal)
     out = {"near_wall_wins": float(wins), "near_wall_scenarios": float(len(nominal))}
     for who in (CANDIDATE, BASELINE):
         dip = results[WALL_SCENARIO][who]
         out[f"{who}_wall_dip_z"] = z(dip)
-        out[f"{who}_wall_dip_xy"] = _lateral(dip)
+        out[f"{who}_wall_dip_xy"] = lateral_1norm(dip)
         out[f"{who}_narrow_gap_failures"] = float(results[NARROW_GAP][who]["failures"])
         for scenario in MASS_SCENARIOS:
             out[f"{who}_{scenario}_z"] = z(results[scenario][who])
