@@ -4,8 +4,9 @@ An autopilot's estimate (ArduPilot EKF3, PX4 EKF2 on GPS) reports a velocity tha
 derivative of the position it reports, in the mean: its velocity state carries what the IMU
 bias leaves after integration, and each GPS position fusion pulls the position back without
 taking that out of the velocity. Measured in the 1-m hold on SITL: PX4 v1.15.4 reports a mean
-velocity of (3.0, 3.6, −6.3) mm/s while its position moves (0.0, −0.5, −0.1) mm/s; the
-ArduCopter 4.7-dev run of the every-release issue implied +16 / −17 mm/s (docs/mavlink.md).
+velocity of (3.0, 3.6, −6.3) mm/s while its position moves (0.0, −0.5, −0.1) mm/s;
+ArduCopter 4.7-dev's EKF3 (−17.1, +16.8) mm/s north / east in its own log (XKF1) while its
+position moved < 0.05 mm/s and its simulated GPS read 3 mm/s (docs/mavlink.md).
 
 The sliding surface S = ė + Λ e (paper Eq. (13)) takes ė from that velocity, and the
 adaptation integrates S (the bias neuron, Eq. (24)), so at equilibrium Λ e balances the bias:

@@ -112,9 +112,10 @@ class SitlAutopilot:
                  self.plant_autopilot_params if physics == "plant" else ""]
         return [config_dir() / "mavlink" / name for name in names if name]
 
-    def mocap_params_file(self) -> str:
-        """The bridge + controller overlay for ``mocap = truth``."""
-        return self.params_file.replace(".yaml", "_mocap.yaml")
+    def overlay_params_file(self, kind: str) -> str:
+        """The bridge + controller overlay of a variant of the run (``mocap``, ``plant``):
+        ``sitl_<autopilot>_<kind>.yaml``."""
+        return self.params_file.replace(".yaml", f"_{kind}.yaml")
 
 
 ARDUCOPTER_DEFAULTS = Path("Tools") / "autotest" / "default_params" / "copter.parm"
@@ -215,10 +216,9 @@ def release_label(autopilot: str, binary: Path) -> str:
     resolved = Path(binary).resolve()
     if autopilot == "ardupilot":
         defaults = ardupilot_defaults(resolved)
-        if defaults is not None:
-            version = defaults.parents[3] / "ArduCopter" / "version.h"
-            for line in version.read_text(errors="replace").splitlines() if version.is_file() \
-                    else []:
+        version = None if defaults is None else defaults.parents[3] / "ArduCopter" / "version.h"
+        if version is not None and version.is_file():
+            for line in version.read_text(errors="replace").splitlines():
                 if line.startswith("#define THISFIRMWARE"):
                     return line.split('"')[1]
         return f"ArduCopter ({resolved})"
@@ -405,10 +405,10 @@ def params_files(autopilot: SitlAutopilot, case: Path | None, mocap: str = "off"
     mavlink = config_dir() / "mavlink"
     files = [mavlink / autopilot.params_file]
     if mocap == "truth":
-        files.append(mavlink / autopilot.mocap_params_file())
+        files.append(mavlink / autopilot.overlay_params_file("mocap"))
     files += [case] if case is not None else []
     if physics == "plant":
-        files.append(mavlink / autopilot.params_file.replace(".yaml", "_plant.yaml"))
+        files.append(mavlink / autopilot.overlay_params_file("plant"))
     return files
 
 
